@@ -1,0 +1,79 @@
+cmake_minimum_required(VERSION 3.18)
+project(cloudsdf VERSION 0.1.0 LANGUAGES C CXX)
+
+# Point cloud -> signed distance volume (Nelson & Papanikolopoulos, IROS 2020).
+# Layout: the library `cloudsdf` (src/, include/cloudsdf/), one unit per
+# pipeline stage; the CLI `cloudsdf` (tools/cloudsdf/, one file per
+# subcommand); benchmarks (tools/bench/); tests (tests/, one file per stage).
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB
+     /usr/lib/cmake/OpenVDB /usr/local/lib/cmake/OpenVDB)
+# TBB's own config first: OpenVDB's find module then reuses its targets.
+find_package(TBB CONFIG REQUIRED)
+find_package(OpenVDB REQUIRED COMPONENTS openvdb)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(Qhull REQUIRED)
+find_package(OpenMesh REQUIRED)
+find_package(CLI11 CONFIG QUIET)
+find_package(nlohmann_json REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+find_package(PNG REQUIRED)
+# PCL is heavy: only the units under src/pcl/ see its headers.
+# Debian's VTK (pulled in by PCL's io module) names MPI::MPI_C in its targets.
+find_package(MPI QUIET COMPONENTS C)
+find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree filters io)
+
+# --- PCL-facing units (statistical outlier removal, PCD reading) -----------
+file(GLOB CLOUDSDF_PCL_SOURCES CONFIGURE_DEPENDS src/pcl/*.cpp)
+add_library(cloudsdf_pcl OBJECT ${CLOUDSDF_PCL_SOURCES})
+set_target_properties(cloudsdf_pcl PROPERTIES LINKER_LANGUAGE CXX POSITION_INDEPENDENT_CODE ON)
+target_include_directories(cloudsdf_pcl PRIVATE include ${PCL_INCLUDE_DIRS})
+target_compile_definitions(cloudsdf_pcl PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(cloudsdf_pcl PRIVATE Eigen3::Eigen)
+
+# --- the library -----------------------------------------------------------
+file(GLOB CLOUDSDF_SOURCES CONFIGURE_DEPENDS src/*.cpp)
+add_library(cloudsdf STATIC ${CLOUDSDF_SOURCES} $<TARGET_OBJECTS:cloudsdf_pcl>)
+target_include_directories(cloudsdf PUBLIC include)
+target_compile_definitions(cloudsdf PUBLIC CLOUDSDF_VERSION="${PROJECT_VERSION}"
+                           _USE_MATH_DEFINES)
+target_link_libraries(cloudsdf
+  PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen
+  PRIVATE Qhull::qhull_r OpenMeshCore nlohmann_json::nlohmann_json
+          PkgConfig::LIBZIP PNG::PNG ${PCL_LIBRARIES})
+target_compile_options(cloudsdf PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
+
+# --- the command-line program: build/cloudsdf -------------------------------
+file(GLOB CLOUDSDF_CLI_SOURCES CONFIGURE_DEPENDS tools/cloudsdf/*.cpp)
+add_executable(cloudsdf_cli ${CLOUDSDF_CLI_SOURCES})
+set_target_properties(cloudsdf_cli PROPERTIES OUTPUT_NAME cloudsdf
+                      RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+target_link_libraries(cloudsdf_cli PRIVATE cloudsdf nlohmann_json::nlohmann_json)
+target_compile_options(cloudsdf_cli PRIVATE -Wall -Wextra)
+
+# --- benchmarks: build/cloudsdf-bench ----------------------------------------
+file(GLOB CLOUDSDF_BENCH_SOURCES CONFIGURE_DEPENDS tools/bench/*.cpp)
+if(CLOUDSDF_BENCH_SOURCES)
+  add_executable(cloudsdf_bench ${CLOUDSDF_BENCH_SOURCES})
+  set_target_properties(cloudsdf_bench PROPERTIES OUTPUT_NAME cloudsdf-bench
+                        RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+  target_link_libraries(cloudsdf_bench PRIVATE cloudsdf nlohmann_json::nlohmann_json)
+endif()
+
+# --- tests -------------------------------------------------------------------
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

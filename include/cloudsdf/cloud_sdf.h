@@ -1,0 +1,76 @@
+#pragma once
+// Eq. (1) of the paper, evaluated anywhere: f(x) = vis(x) * dist(x) - eps.
+// Runs stages 1-5 on a raw cloud (filter, normalize, HPR, P_s, distance
+// index) and answers f at any point of normalized space. The volume stage
+// samples it on a grid; tests and the evaluation call it directly.
+//
+//     CloudSdf sdf(readCloud("plant.ply"), SdfSettings{});
+//     double f = sdf(Vec3(0.1, 0.2, 0.0));     // normalized units
+//
+#include "cloudsdf/cloud.h"
+#include "cloudsdf/distance.h"
+#include "cloudsdf/filter.h"
+#include "cloudsdf/normalize.h"
+#include "cloudsdf/visibility.h"
+
+#include <openvdb/util/NullInterrupter.h>
+
+#include <memory>
+
+namespace cloudsdf {
+
+struct SdfSettings {
+    bool filter = true;                 ///< statistical outlier removal {on}
+    OutlierFilterSettings filterSettings;
+    bool normalize = true;              ///< fit the unit sphere {on}; off: the
+                                        ///< cloud is taken as already normalized
+    VisibilitySettings visibility;
+    double eps = 0.02;                  ///< eps of eq. (1), normalized units {0.02}
+    /// Queries reach |x| <= max(sqrt(3), max|p| + queryMargin): the cube
+    /// [-1,1]^3 and a margin around the cloud. Sets the sign-test radius.
+    double queryMargin = 0.25;
+};
+
+struct CloudCounts {
+    std::size_t pointsIn = 0;        ///< as read
+    std::size_t pointsFiltered = 0;  ///< after outlier removal
+    std::size_t surfacePoints = 0;   ///< |P_s|
+};
+
+class CloudSdf {
+public:
+    /// @param raw  #P points in cloud units
+    /// @throw InputError too few or degenerate points; ValueError bad settings;
+    ///        Interrupted
+    CloudSdf(const PointCloud& raw, const SdfSettings& settings,
+             openvdb::util::NullInterrupter* interrupter = nullptr);
+
+    /// f(x) of eq. (1) at x in normalized units. `hint`: see VisibilityModel::sign.
+    double operator()(const Vec3& x, int* hint = nullptr) const {
+        return sign(x, hint) * distance(x) - settings_.eps;
+    }
+    /// dist(x), eq. (3)
+    double distance(const Vec3& x) const { return distance_(x); }
+    /// vis(x), eq. (2)
+    int sign(const Vec3& x, int* hint = nullptr) const { return visibility_->sign(x, hint); }
+
+    const SdfSettings& settings() const { return settings_; }
+    const Normalization& normalization() const { return normalization_; }
+    const CloudCounts& counts() const { return counts_; }
+    /// filtered cloud, normalized units
+    const PointCloud& points() const { return points_; }
+    /// P_s, normalized units
+    const PointCloud& surfacePoints() const { return distance_.points(); }
+    const VisibilityModel& visibility() const { return *visibility_; }
+    double queryRadius() const { return visibility_->queryRadius(); }
+
+private:
+    SdfSettings settings_;
+    Normalization normalization_;
+    CloudCounts counts_;
+    PointCloud points_;
+    std::unique_ptr<VisibilityModel> visibility_;
+    PointDistance distance_;
+};
+
+}  // namespace cloudsdf

@@ -1,0 +1,40 @@
+#pragma once
+// Stage 7: triangle meshes of the zero level set (OpenVDB volumeToMesh), and
+// mesh files (OpenMesh readers and writers).
+#include "cloudsdf/cloud.h"
+
+#include <array>
+#include <string>
+#include <vector>
+
+namespace cloudsdf {
+
+struct SdfVolume;
+
+/// A plain indexed triangle mesh; OpenMesh types stay inside mesh.cpp.
+struct TriangleMesh {
+    std::vector<Vec3> vertices;              ///< #V positions
+    std::vector<std::array<int, 3>> triangles; ///< #F vertex indices, outward (counter-clockwise seen from outside)
+};
+
+struct MeshSettings {
+    double iso = 0.0;         ///< level to extract, normalized units {0}
+    double adaptivity = 0.0;  ///< OpenVDB's adaptivity, 0 .. 1 {0}
+    bool normalized = false;  ///< keep unit-sphere coordinates {false: cloud units}
+};
+
+/// The iso-surface of the volume's "sdf" grid as triangles (quads split),
+/// closed and outward-oriented.
+/// @throw InputError the volume has no surface at that level; ValueError
+TriangleMesh extractMesh(const SdfVolume& volume, const MeshSettings& settings = {});
+
+/// Read a mesh (OBJ, OFF, PLY, STL by extension) through OpenMesh, merging
+/// vertices with identical positions (OBJ files split them at UV seams).
+/// @throw IoError unreadable; InputError no faces
+TriangleMesh readMesh(const std::string& path);
+
+/// Write a mesh (PLY, OBJ, OFF, STL by extension) through OpenMesh, atomically.
+/// @throw ValueError unknown extension; IoError
+void writeMesh(const std::string& path, const TriangleMesh& mesh);
+
+}  // namespace cloudsdf

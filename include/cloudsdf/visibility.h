@@ -1,0 +1,134 @@
+#pragma once
+// Stage 4: hidden point removal (Katz, Tal, Basri, "Direct visibility of point
+// sets", SIGGRAPH 2007) and the visibility sign vis(x) of eq. (2).
+//
+// For a view C and radius R every point p is flipped about the sphere of
+// radius R around C:  p' = C + q (2R/|q| - 1), q = p - C.  The convex hull of
+// the flipped points and C decides visibility: p is visible from C when p' is
+// a vertex of (or lies on) that hull; a query point x is hidden from C when x'
+// lies strictly inside it (METHOD.md, 4 and 7).
+//
+//     ViewHull hull(flippedCloud, view, radius);         // Qhull, once per view
+//     bool seen = hull.sees(x);                          // ~O(1) per query
+//
+#include "cloudsdf/cloud.h"
+
+#include <openvdb/util/NullInterrupter.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace cloudsdf {
+
+/// The HPR hull of one view, built once and queried millions of times.
+///
+/// Query cost: the hull facets that do not touch C are projected
+/// gnomonically from C (a plane through C maps to a line, so the facets tile
+/// a convex polygon without overlap) and bucketed in a uniform 2D grid. A
+/// query flips x, projects it, finds the one facet whose projection holds it
+/// (a few candidates per cell) and tests that facet's plane: O(1) expected,
+/// exact with respect to the hull (a ray from C through x' leaves the hull
+/// through exactly that facet, so x' is inside iff it is behind that plane).
+class ViewHull {
+public:
+    /// @param points  #P points, normalized units
+    /// @param view    the viewpoint C
+    /// @param radius  R of the spherical flip; must exceed |p - C| for every
+    ///                point and every later query
+    /// @param keepQueryStructure  false when only the visible points are
+    ///                wanted (surface selection): skips the facet grid
+    /// @param cull    drop points provably inside the hull of a subset before
+    ///                Qhull runs (exact; same hull, less work) {true}
+    /// @throw ValueError radius not larger than every |p - C|
+    /// @throw InputError Qhull failed for a reason other than a flat input
+    ViewHull(const PointCloud& points, const Vec3& view, double radius,
+             bool keepQueryStructure = true, bool cull = true);
+
+    /// Indices into `points` of the points visible from C (hull vertices).
+    /// In increasing order.
+    const std::vector<int>& visibleIndices() const { return visible_; }
+
+    /// True when x (normalized units, |x - C| < R) is visible from C, i.e.
+    /// its flipped image is not strictly inside the hull. Thread-safe.
+    bool sees(const Vec3& x) const;
+
+    /// The same answer from every facet plane, for tests: O(F).
+    bool seesBruteForce(const Vec3& x) const;
+
+    const Vec3& view() const { return view_; }
+    double radius() const { return radius_; }
+    /// True when the flipped points and C were coplanar: the hull has no
+    /// interior, every point lies on it, and every query is visible.
+    bool flat() const { return flat_; }
+    std::size_t facetCount() const { return planes_.size(); }
+    /// How many input points were culled before Qhull ran (see .cpp).
+    std::size_t culledPoints() const { return culled_; }
+
+private:
+    struct Plane { double n[3]; double d; };          // n.y + d <= 0 inside
+    struct Triangle2 { double u[3], v[3]; };          // gnomonic projection
+
+    Vec3 flip(const Vec3& x) const;                   // relative to C
+    bool insidePlane(const Plane& p, const Vec3& y) const;
+
+    Vec3 view_;
+    double radius_;
+    bool flat_ = false;
+    std::size_t culled_ = 0;
+    std::vector<int> visible_;
+    Vec3 e0_, e1_, e2_;            // view frame, e0 towards the origin
+    std::vector<Plane> planes_;    // every hull facet
+    // far facets (not incident to C): plane index and projected triangle
+    std::vector<int> farPlane_;
+    std::vector<Triangle2> farTri_;
+    // uniform grid over the projected far facets, CSR layout
+    double u0_ = 0, v0_ = 0, cellInv_ = 1;
+    int gridN_ = 0;
+    std::vector<std::uint32_t> cellStart_;
+    std::vector<std::uint32_t> cellFacets_;
+};
+
+struct VisibilitySettings {
+    int views = 50;            ///< k, viewpoints on a Fibonacci sphere {50}
+    double viewRadius = 2.0;   ///< radius of that sphere, normalized units {2}
+    /// Sign-test radius: R = 10^gammaSign * (largest |x - C| over the region
+    /// that will be queried). See docs/parameters.md for the measurement. {1}
+    double gammaSign = 1.0;
+    /// Surface-selection radius: R = 10^gammaSurface * max |p - C| over the
+    /// cloud. {2.5}
+    double gammaSurface = 2.5;
+};
+
+/// The k sign hulls of eq. (2) and the surface subset P_s (METHOD.md, 5).
+class VisibilityModel {
+public:
+    /// @param points       #P filtered, normalized points
+    /// @param queryRadius  every later query x satisfies |x| <= queryRadius
+    /// @throw ValueError bad settings, InputError Qhull failure, Interrupted
+    VisibilityModel(const PointCloud& points, const VisibilitySettings& settings,
+                    double queryRadius,
+                    openvdb::util::NullInterrupter* interrupter = nullptr);
+
+    /// vis(x) of eq. (2): +1 if some view sees x, else -1. `hint` (in/out) is
+    /// the view to try first; pass the last answer's view for coherent
+    /// queries (it changes speed, never the answer). Thread-safe.
+    int sign(const Vec3& x, int* hint = nullptr) const;
+
+    /// P_s: union of the points visible from some view at the surface radius,
+    /// as indices into the constructor's points, increasing.
+    const std::vector<int>& surfaceIndices() const { return surface_; }
+
+    const std::vector<ViewHull>& signHulls() const { return hulls_; }
+    const PointCloud& viewpoints() const { return views_; }
+    double signRadius() const { return signRadius_; }        ///< largest R used for the sign
+    double surfaceRadius() const { return surfaceRadius_; }  ///< largest R used for P_s
+    double queryRadius() const { return queryRadius_; }
+
+private:
+    PointCloud views_;
+    std::vector<ViewHull> hulls_;
+    std::vector<int> surface_;
+    double signRadius_ = 0, surfaceRadius_ = 0, queryRadius_ = 0;
+};
+
+}  // namespace cloudsdf

@@ -1,0 +1,88 @@
+#pragma once
+// Stage 6: the sparse narrow-band SDF volume, and its .vdb file.
+//
+// The grid is an OpenVDB FloatGrid named "sdf", class level set, voxel size
+// 2 / resolution, voxel centres at ((i + 0.5) * voxel) in normalized units,
+// so that resolution^3 voxels tile the cube [-1,1]^3 exactly (the grid is
+// sparse and extends past the cube where the band does). Active voxels hold
+// f(x) of eq. (1) where |f| < band; every other voxel and tile holds +-band
+// with the right sign (inside negative).
+//
+//     SdfVolume v = convertCloud(readCloud("plant.ply"), ConvertSettings{});
+//     writeVolume("plant.vdb", v);
+//
+#include "cloudsdf/cloud_sdf.h"
+
+#include <openvdb/openvdb.h>
+
+#include <string>
+
+namespace cloudsdf {
+
+struct VolumeSettings {
+    int resolution = 256;   ///< voxels across [-1,1] {256}; 8 .. 4096
+    /// Half-width of the band of active voxels in normalized units; <= 0
+    /// selects the default 0.1 + eps + 2 voxels (DeepSDF clamps |sdf| to 0.1).
+    double band = 0;
+};
+
+struct ConvertSettings {
+    SdfSettings sdf;
+    VolumeSettings volume;
+};
+
+/// Everything needed to reproduce the volume and undo its normalization;
+/// stored as metadata of the "sdf" grid.
+struct VolumeInfo {
+    Vec3 offset = Vec3::Zero();   ///< normalized = (x + offset) * scale
+    double scale = 1.0;
+    double eps = 0.02;
+    int views = 50;
+    double viewRadius = 2.0;
+    double gammaSign = 1.0, gammaSurface = 2.5;
+    double hprRadiusSign = 0, hprRadiusSurface = 0;  ///< largest R over the views
+    int resolution = 256;
+    double voxelSize = 2.0 / 256;
+    double band = 0;
+    bool filtered = true;
+    int filterNeighbors = 50;
+    double filterStddev = 1.0;
+    bool normalized = true;
+    std::uint64_t pointsIn = 0, pointsFiltered = 0, surfacePoints = 0;
+    std::uint64_t activeVoxels = 0;
+    std::string source;
+    std::string version = CLOUDSDF_VERSION;
+};
+
+struct SdfVolume {
+    openvdb::FloatGrid::Ptr grid;  ///< "sdf"
+    VolumeInfo info;
+    PointCloud surfacePoints;      ///< P_s, normalized units
+};
+
+/// Sample f of `sdf` over the narrow band. Deterministic for any thread count.
+/// @throw ValueError resolution outside 8..4096 or a band that is too wide
+///        for the query region; Interrupted
+SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
+                      openvdb::util::NullInterrupter* interrupter = nullptr);
+
+/// The whole pipeline in one call: stages 1-6.
+SdfVolume convertCloud(const PointCloud& raw, const ConvertSettings& settings,
+                       openvdb::util::NullInterrupter* interrupter = nullptr);
+
+/// Write the "sdf" grid with its metadata, and P_s as a point grid
+/// "surface_points", atomically. Bytes are identical for identical volumes
+/// (the header's file UUID is derived from the contents).
+/// @throw IoError
+void writeVolume(const std::string& path, const SdfVolume& volume);
+
+/// Read a volume written by writeVolume.
+/// @throw IoError unreadable; InputError not a cloudsdf volume (no "sdf"
+///        float grid or missing metadata)
+SdfVolume readVolume(const std::string& path);
+
+/// Metadata <-> struct (exposed for tests and `info`).
+void writeInfo(const VolumeInfo& info, openvdb::GridBase& grid);
+VolumeInfo readInfo(const openvdb::GridBase& grid);
+
+}  // namespace cloudsdf

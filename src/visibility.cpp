@@ -1,0 +1,364 @@
+#include "cloudsdf/visibility.h"
+
+#include "cloudsdf/error.h"
+#include "cloudsdf/normalize.h"
+#include "cloudsdf/views.h"
+
+extern "C" {
+#include <libqhull_r/qhull_ra.h>
+}
+
+#include <Eigen/Geometry>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+
+namespace cloudsdf {
+
+namespace {
+
+// Planes and queries compare against this, relative to R: a flipped point
+// within it of a facet counts as on the hull (visible), as METHOD.md asks.
+constexpr double kPlaneTolerance = 1e-10;
+// Inclusive point-in-triangle slack in the gnomonic plane, so a query on the
+// shared edge of two facets never falls through the crack between them.
+constexpr double kEdgeTolerance = 1e-12;
+// Culling pays only for clouds larger than this; about this many points
+// share a direction cell of the coarse hull.
+constexpr int kCullMinPoints = 500;
+constexpr double kCullPointsPerCell = 8.0;
+
+struct QhullResult {
+    std::vector<int> vertices;  // input indices (the last one is C), sorted
+    struct Facet { double n[3]; double d; int v[3]; };
+    std::vector<Facet> facets;
+    bool flat = false;
+};
+
+// Hull of `pts` (3 x n, row-major points) with Qhull's reentrant library.
+// A flat input (all points and C coplanar) is reported, not thrown: its hull
+// has no interior, so every point is on it.
+QhullResult runQhull(std::vector<double>& pts, bool wantFacets) {
+    QhullResult result;
+    const int n = int(pts.size() / 3);
+    char* errBuffer = nullptr;
+    std::size_t errSize = 0;
+    FILE* errFile = open_memstream(&errBuffer, &errSize);
+    qhT qhStorage;
+    qhT* qh = &qhStorage;
+    qh_zero(qh, errFile);
+    // Qt: triangulated facets. Qc: keep coplanar points (on a facet: visible).
+    char flags[] = "qhull Qt Qc";
+    const int code = qh_new_qhull(qh, 3, n, pts.data(), False, flags, nullptr, errFile);
+    if (code == 0) {
+        std::vector<char> isVertex(n, 0);
+        vertexT* vertex;
+        vertexT** vertexp;
+        facetT* facet;
+        FORALLvertices { isVertex[qh_pointid(qh, vertex->point)] = 1; }
+        FORALLfacets {
+            if (facet->coplanarset) {
+                pointT* point;
+                pointT** pointp;
+                FOREACHpoint_(facet->coplanarset) { isVertex[qh_pointid(qh, point)] = 1; }
+            }
+            if (!wantFacets) continue;
+            QhullResult::Facet f;
+            for (int k = 0; k < 3; ++k) f.n[k] = facet->normal[k];
+            f.d = facet->offset;
+            int k = 0;
+            FOREACHvertex_(facet->vertices) { if (k < 3) f.v[k++] = qh_pointid(qh, vertex->point); }
+            if (k != 3) continue;
+            // Qhull's vertex order follows facet->toporient; make it
+            // counter-clockwise seen from outside so projections agree.
+            const double* a = &pts[3 * f.v[0]];
+            const double* b = &pts[3 * f.v[1]];
+            const double* c = &pts[3 * f.v[2]];
+            const double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+            const double e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+            const double cr[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                                  e1[0] * e2[1] - e1[1] * e2[0]};
+            if (cr[0] * f.n[0] + cr[1] * f.n[1] + cr[2] * f.n[2] < 0) std::swap(f.v[1], f.v[2]);
+            result.facets.push_back(f);
+        }
+        for (int i = 0; i < n; ++i)
+            if (isVertex[i]) result.vertices.push_back(i);
+    }
+    qh_freeqhull(qh, !qh_ALL);
+    int curlong = 0, totlong = 0;
+    qh_memfreeshort(qh, &curlong, &totlong);
+    std::fclose(errFile);
+    std::string message = errBuffer ? std::string(errBuffer, errSize) : std::string();
+    std::free(errBuffer);
+    if (code == qh_ERRsingular || (code == qh_ERRinput && message.find("QH6154") != std::string::npos)) {
+        result = QhullResult();
+        result.flat = true;
+        return result;
+    }
+    if (code != 0) {
+        const auto eol = message.find('\n');
+        throw InputError("convex hull failed (Qhull code " + std::to_string(code) +
+                         "): " + message.substr(0, eol));
+    }
+    return result;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+// ViewHull
+
+Vec3 ViewHull::flip(const Vec3& x) const {
+    const Vec3 q = x - view_;
+    const double r = q.norm();
+    return q * (2.0 * radius_ / r - 1.0);
+}
+
+bool ViewHull::insidePlane(const Plane& p, const Vec3& y) const {
+    return p.n[0] * y[0] + p.n[1] * y[1] + p.n[2] * y[2] + p.d < -kPlaneTolerance * radius_;
+}
+
+ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
+                   bool keepQueryStructure, bool cull)
+    : view_(view), radius_(radius) {
+    const int n = int(points.size());
+    // View frame: e0 looks from C towards the origin (the cloud's centre).
+    e0_ = view.norm() > 0 ? Vec3(-view.normalized()) : Vec3(0, 0, 1);
+    e1_ = (std::abs(e0_.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(e0_).normalized();
+    e2_ = e0_.cross(e1_);
+
+    // Flipped points relative to C, plus C itself (the origin) last.
+    std::vector<Vec3> flippedPoints(n);
+    for (int i = 0; i < n; ++i) {
+        const Vec3 q = points[i] - view;
+        const double r = q.norm();
+        if (!(r < radius))
+            throw ValueError("HPR radius " + std::to_string(radius) +
+                             " does not exceed the distance to every point");
+        flippedPoints[i] = r > 0 ? Vec3(q * (2.0 * radius / r - 1.0)) : Vec3::Zero();
+    }
+
+    // Exact culling: the hull of a subset lies inside the full hull, so a
+    // point strictly inside the hull of the nearest point per direction cell
+    // cannot be a vertex of (or lie on) the full hull. Qhull then runs on
+    // the survivors only. See docs/performance.md for what this buys.
+    std::vector<int> candidates;
+    if (cull && n > 4 * kCullMinPoints) {
+        const int cells = std::max(4, int(std::sqrt(double(n) / kCullPointsPerCell)));
+        std::vector<int> best(std::size_t(cells) * cells, -1);
+        std::vector<double> bestRho(best.size(), -1.0);
+        // cone of the cloud as seen from C, in gnomonic coordinates
+        double uMin = 1e300, uMax = -1e300, vMin = 1e300, vMax = -1e300;
+        std::vector<double> pu(n), pv(n);
+        for (int i = 0; i < n; ++i) {
+            const double a = flippedPoints[i].dot(e0_);
+            pu[i] = a > 0 ? flippedPoints[i].dot(e1_) / a : 0;
+            pv[i] = a > 0 ? flippedPoints[i].dot(e2_) / a : 0;
+            uMin = std::min(uMin, pu[i]); uMax = std::max(uMax, pu[i]);
+            vMin = std::min(vMin, pv[i]); vMax = std::max(vMax, pv[i]);
+        }
+        const double inv = cells / (std::max(uMax - uMin, vMax - vMin) * (1 + 1e-9) + 1e-300);
+        for (int i = 0; i < n; ++i) {
+            const int ci = std::min(cells - 1, int((pu[i] - uMin) * inv));
+            const int cj = std::min(cells - 1, int((pv[i] - vMin) * inv));
+            const std::size_t c = std::size_t(cj) * cells + ci;
+            const double rho = flippedPoints[i].squaredNorm();
+            if (rho > bestRho[c]) { bestRho[c] = rho; best[c] = i; }
+        }
+        PointCloud reps;
+        for (int i : best)
+            if (i >= 0) reps.push_back(points[i]);
+        const ViewHull coarse(reps, view, radius, true, false);
+        if (!coarse.flat()) {
+            for (int i = 0; i < n; ++i)
+                if (coarse.sees(points[i])) candidates.push_back(i);
+            culled_ = std::size_t(n) - candidates.size();
+        }
+    }
+    if (culled_ == 0) {
+        candidates.resize(n);
+        for (int i = 0; i < n; ++i) candidates[i] = i;
+    }
+    const int m = int(candidates.size());
+    std::vector<double> flipped;
+    flipped.reserve(3 * (m + 1));
+    for (int i : candidates) flipped.insert(flipped.end(), {flippedPoints[i].x(), flippedPoints[i].y(), flippedPoints[i].z()});
+    flipped.insert(flipped.end(), {0.0, 0.0, 0.0});
+
+    QhullResult hull = runQhull(flipped, keepQueryStructure);
+    if (hull.flat) {
+        flat_ = true;
+        visible_.resize(n);
+        for (int i = 0; i < n; ++i) visible_[i] = i;
+        return;
+    }
+    for (int v : hull.vertices)
+        if (v < m) visible_.push_back(candidates[v]);
+    if (!keepQueryStructure) return;
+
+    // Planes of every facet; the far ones (not touching C) get projected.
+    planes_.reserve(hull.facets.size());
+    double uMin = 1e300, uMax = -1e300, vMin = 1e300, vMax = -1e300;
+    for (const auto& f : hull.facets) {
+        planes_.push_back(Plane{{f.n[0], f.n[1], f.n[2]}, f.d});
+        if (f.v[0] == m || f.v[1] == m || f.v[2] == m) continue;
+        Triangle2 t;
+        for (int k = 0; k < 3; ++k) {
+            const double* y = &flipped[3 * f.v[k]];
+            const Vec3 yv(y[0], y[1], y[2]);
+            const double a = yv.dot(e0_);
+            t.u[k] = yv.dot(e1_) / a;
+            t.v[k] = yv.dot(e2_) / a;
+            uMin = std::min(uMin, t.u[k]); uMax = std::max(uMax, t.u[k]);
+            vMin = std::min(vMin, t.v[k]); vMax = std::max(vMax, t.v[k]);
+        }
+        farPlane_.push_back(int(planes_.size() - 1));
+        farTri_.push_back(t);
+    }
+    if (farTri_.empty()) return;
+
+    // Uniform grid over the projected far facets, about two cells per facet.
+    gridN_ = std::clamp(int(std::sqrt(2.0 * farTri_.size())), 1, 4096);
+    const double extent = std::max(uMax - uMin, vMax - vMin) * (1 + 1e-9) + 1e-300;
+    u0_ = uMin;
+    v0_ = vMin;
+    cellInv_ = gridN_ / extent;
+    auto cellRange = [&](const Triangle2& t, int& i0, int& i1, int& j0, int& j1) {
+        const double tu0 = std::min({t.u[0], t.u[1], t.u[2]}), tu1 = std::max({t.u[0], t.u[1], t.u[2]});
+        const double tv0 = std::min({t.v[0], t.v[1], t.v[2]}), tv1 = std::max({t.v[0], t.v[1], t.v[2]});
+        // Widen by the edge slack so a query the inclusive test accepts is
+        // always in a cell that lists the triangle.
+        const double pad = 1e-9 * extent;
+        i0 = std::clamp(int((tu0 - pad - u0_) * cellInv_), 0, gridN_ - 1);
+        i1 = std::clamp(int((tu1 + pad - u0_) * cellInv_), 0, gridN_ - 1);
+        j0 = std::clamp(int((tv0 - pad - v0_) * cellInv_), 0, gridN_ - 1);
+        j1 = std::clamp(int((tv1 + pad - v0_) * cellInv_), 0, gridN_ - 1);
+    };
+    cellStart_.assign(std::size_t(gridN_) * gridN_ + 1, 0);
+    for (const Triangle2& t : farTri_) {
+        int i0, i1, j0, j1;
+        cellRange(t, i0, i1, j0, j1);
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) ++cellStart_[std::size_t(j) * gridN_ + i + 1];
+    }
+    for (std::size_t c = 1; c < cellStart_.size(); ++c) cellStart_[c] += cellStart_[c - 1];
+    cellFacets_.resize(cellStart_.back());
+    std::vector<std::uint32_t> fill(cellStart_.begin(), cellStart_.end() - 1);
+    for (std::size_t f = 0; f < farTri_.size(); ++f) {
+        int i0, i1, j0, j1;
+        cellRange(farTri_[f], i0, i1, j0, j1);
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) cellFacets_[fill[std::size_t(j) * gridN_ + i]++] = std::uint32_t(f);
+    }
+}
+
+bool ViewHull::sees(const Vec3& x) const {
+    if (flat_ || gridN_ == 0) return true;
+    const Vec3 y = flip(x);
+    const double a = y.dot(e0_);
+    if (!(a > 0)) return true;  // behind C: outside the hull's cone
+    const double u = y.dot(e1_) / a, v = y.dot(e2_) / a;
+    const int i = int(std::floor((u - u0_) * cellInv_));
+    const int j = int(std::floor((v - v0_) * cellInv_));
+    if (i < 0 || j < 0 || i >= gridN_ || j >= gridN_) return true;
+    const std::size_t cell = std::size_t(j) * gridN_ + i;
+    for (std::uint32_t k = cellStart_[cell]; k < cellStart_[cell + 1]; ++k) {
+        const Triangle2& t = farTri_[cellFacets_[k]];
+        // Edge functions, scaled by the triangle's own size for the slack.
+        const double area = (t.u[1] - t.u[0]) * (t.v[2] - t.v[0]) - (t.u[2] - t.u[0]) * (t.v[1] - t.v[0]);
+        const double s = area >= 0 ? 1.0 : -1.0;
+        const double slack = -kEdgeTolerance * std::abs(area) - 1e-300;
+        bool in = true;
+        for (int e = 0; e < 3 && in; ++e) {
+            const int e1 = (e + 1) % 3;
+            const double w = (t.u[e1] - t.u[e]) * (v - t.v[e]) - (t.v[e1] - t.v[e]) * (u - t.u[e]);
+            in = s * w >= slack;
+        }
+        if (in) return !insidePlane(planes_[farPlane_[cellFacets_[k]]], y);
+    }
+    return true;  // the ray from C misses every far facet: outside the cone
+}
+
+bool ViewHull::seesBruteForce(const Vec3& x) const {
+    if (flat_ || planes_.empty()) return true;
+    const Vec3 y = flip(x);
+    for (const Plane& p : planes_)
+        if (!insidePlane(p, y)) return true;
+    return false;
+}
+
+// ---------------------------------------------------------------------------
+// VisibilityModel
+
+VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySettings& s,
+                                 double queryRadius, openvdb::util::NullInterrupter* interrupter)
+    : queryRadius_(queryRadius) {
+    if (s.views < 1 || s.views > 10000) throw ValueError("views must be in 1..10000");
+    if (!(s.gammaSign >= 0 && s.gammaSign <= 6) || !(s.gammaSurface >= 0 && s.gammaSurface <= 6))
+        throw ValueError("HPR gamma must be in 0..6");
+    if (points.size() < 4) throw InputError("need at least 4 points for visibility (got " +
+                                            std::to_string(points.size()) + ")");
+    views_ = fibonacciSphere(s.views, s.viewRadius);
+    const double cloudRadius = maxNorm(points);
+    if (!(cloudRadius < s.viewRadius) || !(queryRadius < s.viewRadius))
+        throw ValueError("the cloud (radius " + std::to_string(cloudRadius) + ") and its query region (radius " +
+                         std::to_string(queryRadius) + ") must lie inside the view sphere (radius " +
+                         std::to_string(s.viewRadius) + "); normalize the cloud");
+
+    const int k = s.views;
+    std::vector<std::unique_ptr<ViewHull>> signHulls(k);
+    std::vector<std::vector<int>> surfaceVisible(k);
+    std::vector<double> signR(k), surfaceR(k);
+    if (interrupter) interrupter->start("Hidden point removal");
+    // One task per (view, radius): 2k hulls, each single-threaded Qhull.
+    tbb::parallel_for(0, 2 * k, [&](int task) {
+        if (interrupter && interrupter->wasInterrupted(100 * task / (2 * k))) return;
+        const int v = task / 2;
+        const Vec3& c = views_[v];
+        if (task % 2 == 0) {
+            // The sign hull must contain every later query in its flip sphere.
+            const double far = c.norm() + queryRadius_;
+            signR[v] = far * std::pow(10.0, s.gammaSign);
+            signHulls[v] = std::make_unique<ViewHull>(points, c, signR[v], true);
+        } else {
+            double far = 0;
+            for (const Vec3& p : points) far = std::max(far, (p - c).norm());
+            surfaceR[v] = far * std::pow(10.0, s.gammaSurface);
+            surfaceVisible[v] = ViewHull(points, c, surfaceR[v], false).visibleIndices();
+        }
+    });
+    if (interrupter) {
+        const bool stop = interrupter->wasInterrupted(100);
+        interrupter->end();
+        if (stop) throw Interrupted();
+    }
+    hulls_.reserve(k);
+    for (auto& h : signHulls) hulls_.push_back(std::move(*h));
+    signRadius_ = *std::max_element(signR.begin(), signR.end());
+    surfaceRadius_ = *std::max_element(surfaceR.begin(), surfaceR.end());
+
+    std::vector<char> inSurface(points.size(), 0);
+    for (const auto& vis : surfaceVisible)
+        for (int i : vis) inSurface[i] = 1;
+    for (std::size_t i = 0; i < points.size(); ++i)
+        if (inSurface[i]) surface_.push_back(int(i));
+}
+
+int VisibilityModel::sign(const Vec3& x, int* hint) const {
+    const int k = int(hulls_.size());
+    const int first = hint && *hint >= 0 && *hint < k ? *hint : 0;
+    for (int step = 0; step < k; ++step) {
+        const int v = (first + step) % k;
+        if (hulls_[v].sees(x)) {
+            if (hint) *hint = v;
+            return 1;
+        }
+    }
+    return -1;
+}
+
+}  // namespace cloudsdf

@@ -1,0 +1,356 @@
+#include "cloudsdf/volume.h"
+
+#include "cloudsdf/atomic_file.h"
+#include "cloudsdf/error.h"
+
+#include <openvdb/points/PointConversion.h>
+#include <openvdb/tools/LevelSetUtil.h>
+#include <openvdb/tools/Morphology.h>
+#include <openvdb/tools/Prune.h>
+#include <openvdb/tools/SignedFloodFill.h>
+#include <openvdb/tree/LeafManager.h>
+
+#include <tbb/parallel_for.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+namespace cloudsdf {
+
+namespace {
+
+using openvdb::Coord;
+using openvdb::FloatGrid;
+using openvdb::FloatTree;
+
+double defaultBand(double eps, double voxel) { return 0.1 + eps + 2.0 * voxel; }
+
+void validate(const VolumeSettings& s) {
+    if (s.resolution < 8 || s.resolution > 4096)
+        throw ValueError("resolution must be in 8..4096 (got " + std::to_string(s.resolution) + ")");
+    if (!(s.band <= 2.0) || std::isnan(s.band))
+        throw ValueError("band must be at most 2 normalized units (<= 0 for the default)");
+}
+
+}  // namespace
+
+SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
+                      openvdb::util::NullInterrupter* interrupter) {
+    validate(settings);
+    const double voxel = 2.0 / settings.resolution;
+    const double eps = sdf.settings().eps;
+    const double band = settings.band > 0 ? settings.band : defaultBand(eps, voxel);
+    if (band < voxel) throw ValueError("band must be at least one voxel (" + std::to_string(voxel) + ")");
+    // A voxel can be active only if dist(x) - eps < band, i.e. dist < reach.
+    const double reach = band + eps;
+    const PointCloud& surface = sdf.surfacePoints();
+    if (maxNorm(surface) + reach + voxel > sdf.queryRadius())
+        throw ValueError("band " + std::to_string(band) +
+                         " reaches beyond the region the sign hulls were built for; "
+                         "raise the query margin or narrow the band");
+
+    auto transform = openvdb::math::Transform::createLinearTransform(voxel);
+    transform->postTranslate(openvdb::Vec3d(0.5 * voxel));  // centres at (i + 0.5) * voxel
+
+    // Topology: every leaf node within `reach` of a surface point. Mark the
+    // leaves holding points on a grid of leaf coordinates, then dilate that
+    // coarse grid (cheap) instead of dilating voxels.
+    openvdb::MaskGrid coarse;
+    {
+        auto acc = coarse.getAccessor();
+        for (const Vec3& p : surface) {
+            const Coord ijk = transform->worldToIndexCellCentered(openvdb::Vec3d(p.x(), p.y(), p.z()));
+            acc.setValueOn(Coord(ijk.x() >> 3, ijk.y() >> 3, ijk.z() >> 3));
+        }
+        const int leaves = int(std::ceil((reach / voxel + 1.0) / 8.0));
+        openvdb::tools::dilateActiveValues(coarse.tree(), leaves, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                           openvdb::tools::IGNORE_TILES);
+    }
+    FloatGrid::Ptr grid = FloatGrid::create(float(band));
+    grid->setTransform(transform);
+    grid->setGridClass(openvdb::GRID_LEVEL_SET);
+    grid->setName("sdf");
+    FloatTree& tree = grid->tree();
+    for (auto it = coarse.cbeginValueOn(); it; ++it) {
+        const Coord c = it.getCoord();
+        tree.touchLeaf(Coord(c.x() << 3, c.y() << 3, c.z() << 3));
+    }
+
+    // f of eq. (1) at every voxel of every leaf, in parallel over leaves.
+    openvdb::tree::LeafManager<FloatTree> leaves(tree);
+    const std::size_t leafCount = leaves.leafCount();
+    std::vector<char> keep(leafCount, 0);
+    std::atomic<std::size_t> done{0};
+    std::atomic<bool> stop{false};
+    const double leafHalfDiagonal = 3.5 * std::sqrt(3.0) * voxel;
+    const float fBand = float(band);
+    if (interrupter) interrupter->start("Signed distance per voxel");
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leafCount, 4), [&](const auto& range) {
+        if (stop) return;
+        if (interrupter && interrupter->wasInterrupted(int(100.0 * done / std::max<std::size_t>(1, leafCount)))) {
+            stop = true;
+            return;
+        }
+        for (std::size_t l = range.begin(); l != range.end(); ++l) {
+            auto& leaf = leaves.leaf(l);
+            const openvdb::Vec3d c = transform->indexToWorld(leaf.origin().asVec3d() + openvdb::Vec3d(3.5));
+            if (sdf.distance(Vec3(c.x(), c.y(), c.z())) - leafHalfDiagonal > reach) continue;
+            int hint = 0;
+            bool any = false;
+            for (auto v = leaf.beginValueAll(); v; ++v) {
+                const openvdb::Vec3d w = transform->indexToWorld(v.getCoord());
+                const Vec3 x(w.x(), w.y(), w.z());
+                const double d = sdf.distance(x);
+                if (d >= reach) {  // |f| >= band; sign is set by the flood fill
+                    v.setValue(fBand);
+                    v.setValueOff();
+                    continue;
+                }
+                const double f = sdf.sign(x, &hint) * d - eps;
+                if (std::abs(f) >= band) {
+                    v.setValue(f > 0 ? fBand : -fBand);
+                    v.setValueOff();
+                } else {
+                    v.setValue(float(f));
+                    v.setValueOn();
+                    any = true;
+                }
+            }
+            keep[l] = any;
+        }
+        done += range.size();
+    });
+    if (interrupter) {
+        interrupter->end();
+        if (stop || interrupter->wasInterrupted(100)) throw Interrupted();
+    }
+
+    // Leaves with no active voxel carry no sign information: drop them and
+    // let the flood fill give their region the sign of its neighbours.
+    std::vector<Coord> drop;
+    for (std::size_t l = 0; l < leafCount; ++l)
+        if (!keep[l]) drop.push_back(leaves.leaf(l).origin());
+    for (const Coord& o : drop) delete tree.stealNode<FloatTree::LeafNodeType>(o, fBand, false);
+    if (tree.activeVoxelCount() == 0) throw InputError("the volume has no voxels near the surface");
+    openvdb::tools::signedFloodFill(tree);
+    openvdb::tools::pruneLevelSet(tree);
+
+    SdfVolume volume;
+    volume.grid = grid;
+    volume.surfacePoints = surface;
+    VolumeInfo& info = volume.info;
+    const SdfSettings& s = sdf.settings();
+    info.offset = sdf.normalization().offset;
+    info.scale = sdf.normalization().scale;
+    info.eps = eps;
+    info.views = s.visibility.views;
+    info.viewRadius = s.visibility.viewRadius;
+    info.gammaSign = s.visibility.gammaSign;
+    info.gammaSurface = s.visibility.gammaSurface;
+    info.hprRadiusSign = sdf.visibility().signRadius();
+    info.hprRadiusSurface = sdf.visibility().surfaceRadius();
+    info.resolution = settings.resolution;
+    info.voxelSize = voxel;
+    info.band = band;
+    info.filtered = s.filter;
+    info.filterNeighbors = s.filterSettings.neighbors;
+    info.filterStddev = s.filterSettings.stddevMultiplier;
+    info.normalized = s.normalize;
+    info.pointsIn = sdf.counts().pointsIn;
+    info.pointsFiltered = sdf.counts().pointsFiltered;
+    info.surfacePoints = sdf.counts().surfacePoints;
+    info.activeVoxels = tree.activeVoxelCount();
+    writeInfo(info, *grid);
+    return volume;
+}
+
+SdfVolume convertCloud(const PointCloud& raw, const ConvertSettings& settings,
+                       openvdb::util::NullInterrupter* interrupter) {
+    validate(settings.volume);
+    ConvertSettings s = settings;
+    // The sign hulls must cover every voxel the band can reach.
+    const double voxel = 2.0 / s.volume.resolution;
+    const double band = s.volume.band > 0 ? s.volume.band : defaultBand(s.sdf.eps, voxel);
+    s.sdf.queryMargin = std::max(s.sdf.queryMargin, band + s.sdf.eps + 2 * voxel);
+    CloudSdf sdf(raw, s.sdf, interrupter);
+    return buildVolume(sdf, s.volume, interrupter);
+}
+
+// ---------------------------------------------------------------------------
+// Metadata
+
+void writeInfo(const VolumeInfo& i, openvdb::GridBase& g) {
+    g.insertMeta("offset", openvdb::Vec3DMetadata(openvdb::Vec3d(i.offset.x(), i.offset.y(), i.offset.z())));
+    g.insertMeta("scale", openvdb::DoubleMetadata(i.scale));
+    g.insertMeta("eps", openvdb::DoubleMetadata(i.eps));
+    g.insertMeta("views", openvdb::Int32Metadata(i.views));
+    g.insertMeta("view_radius", openvdb::DoubleMetadata(i.viewRadius));
+    g.insertMeta("gamma_sign", openvdb::DoubleMetadata(i.gammaSign));
+    g.insertMeta("gamma_surface", openvdb::DoubleMetadata(i.gammaSurface));
+    g.insertMeta("hpr_radius_sign", openvdb::DoubleMetadata(i.hprRadiusSign));
+    g.insertMeta("hpr_radius_surface", openvdb::DoubleMetadata(i.hprRadiusSurface));
+    g.insertMeta("resolution", openvdb::Int32Metadata(i.resolution));
+    g.insertMeta("voxel_size", openvdb::DoubleMetadata(i.voxelSize));
+    g.insertMeta("band", openvdb::DoubleMetadata(i.band));
+    g.insertMeta("filtered", openvdb::BoolMetadata(i.filtered));
+    g.insertMeta("filter_neighbors", openvdb::Int32Metadata(i.filterNeighbors));
+    g.insertMeta("filter_stddev", openvdb::DoubleMetadata(i.filterStddev));
+    g.insertMeta("normalized", openvdb::BoolMetadata(i.normalized));
+    g.insertMeta("points_in", openvdb::Int64Metadata(openvdb::Int64(i.pointsIn)));
+    g.insertMeta("points_filtered", openvdb::Int64Metadata(openvdb::Int64(i.pointsFiltered)));
+    g.insertMeta("surface_points", openvdb::Int64Metadata(openvdb::Int64(i.surfacePoints)));
+    g.insertMeta("source", openvdb::StringMetadata(i.source));
+    g.insertMeta("cloudsdf_version", openvdb::StringMetadata(i.version));
+}
+
+VolumeInfo readInfo(const openvdb::GridBase& g) {
+    if (!g.getMetadata<openvdb::StringMetadata>("cloudsdf_version"))
+        throw InputError("grid '" + g.getName() + "' was not written by cloudsdf (no cloudsdf_version metadata)");
+    auto get = [&g](const char* key, auto fallback) {
+        using T = decltype(fallback);
+        if (auto m = g.getMetadata<openvdb::TypedMetadata<T>>(key)) return m->value();
+        throw InputError(std::string("volume metadata '") + key + "' is missing or of the wrong type");
+    };
+    VolumeInfo i;
+    const openvdb::Vec3d o = get("offset", openvdb::Vec3d());
+    i.offset = Vec3(o.x(), o.y(), o.z());
+    i.scale = get("scale", 0.0);
+    i.eps = get("eps", 0.0);
+    i.views = get("views", 0);
+    i.viewRadius = get("view_radius", 0.0);
+    i.gammaSign = get("gamma_sign", 0.0);
+    i.gammaSurface = get("gamma_surface", 0.0);
+    i.hprRadiusSign = get("hpr_radius_sign", 0.0);
+    i.hprRadiusSurface = get("hpr_radius_surface", 0.0);
+    i.resolution = get("resolution", 0);
+    i.voxelSize = get("voxel_size", 0.0);
+    i.band = get("band", 0.0);
+    i.filtered = get("filtered", false);
+    i.filterNeighbors = get("filter_neighbors", 0);
+    i.filterStddev = get("filter_stddev", 0.0);
+    i.normalized = get("normalized", false);
+    i.pointsIn = std::uint64_t(get("points_in", openvdb::Int64()));
+    i.pointsFiltered = std::uint64_t(get("points_filtered", openvdb::Int64()));
+    i.surfacePoints = std::uint64_t(get("surface_points", openvdb::Int64()));
+    i.source = get("source", std::string());
+    i.version = get("cloudsdf_version", std::string());
+    if (!(i.scale > 0) || !(i.voxelSize > 0) || !(i.band > 0))
+        throw InputError("volume metadata has a non-positive scale, voxel size or band");
+    return i;
+}
+
+// ---------------------------------------------------------------------------
+// Files
+
+namespace {
+
+// OpenVDB stamps each file with a random UUID (bytes 21..56 of the header:
+// magic, format version, library version, offsets flag, then the UUID). We
+// replace it by one derived from the rest of the file, so identical volumes
+// give identical bytes.
+void makeUuidDeterministic(const std::string& path) {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    std::string bytes = ss.str();
+    constexpr std::size_t at = 21, len = 36;
+    if (bytes.size() < at + len) return;
+    const std::string uuid = bytes.substr(at, len);
+    if (uuid[8] != '-' || uuid[13] != '-' || uuid[18] != '-' || uuid[23] != '-') return;
+    std::uint64_t h1 = 1469598103934665603ull, h2 = 7809847782465536322ull;
+    for (std::size_t i = 0; i < bytes.size(); ++i) {
+        if (i >= at && i < at + len) continue;
+        h1 = (h1 ^ std::uint8_t(bytes[i])) * 1099511628211ull;
+        h2 = (h2 ^ std::uint8_t(bytes[i])) * 0x100000001b3ull + 0x9e3779b97f4a7c15ull;
+    }
+    char text[40];
+    std::snprintf(text, sizeof text, "%08x-%04x-%04x-%04x-%012llx", unsigned(h1 >> 32),
+                  unsigned((h1 >> 16) & 0xffff), unsigned(h1 & 0xffff), unsigned(h2 >> 48),
+                  static_cast<unsigned long long>(h2 & 0xffffffffffffull));
+    f.seekp(at);
+    f.write(text, len);
+}
+
+openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double voxel) {
+    std::vector<openvdb::Vec3R> positions;
+    positions.reserve(points.size());
+    for (const Vec3& p : points) positions.emplace_back(p.x(), p.y(), p.z());
+    openvdb::points::PointAttributeVector<openvdb::Vec3R> wrapper(positions);
+    auto transform = openvdb::math::Transform::createLinearTransform(voxel);
+    auto index = openvdb::tools::createPointIndexGrid<openvdb::tools::PointIndexGrid>(wrapper, *transform);
+    auto grid = openvdb::points::createPointDataGrid<openvdb::points::NullCodec,
+                                                     openvdb::points::PointDataGrid>(*index, wrapper, *transform);
+    grid->setName("surface_points");
+    return grid;
+}
+
+PointCloud readPoints(const openvdb::points::PointDataGrid& grid) {
+    PointCloud points;
+    const auto& xform = grid.transform();
+    for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
+        const auto& array = leaf->constAttributeArray("P");
+        openvdb::points::AttributeHandle<openvdb::Vec3f> handle(array);
+        for (auto idx = leaf->beginIndexOn(); idx; ++idx) {
+            const openvdb::Vec3d voxel = idx.getCoord().asVec3d() + openvdb::Vec3d(handle.get(*idx));
+            const openvdb::Vec3d w = xform.indexToWorld(voxel);
+            points.emplace_back(w.x(), w.y(), w.z());
+        }
+    }
+    return points;
+}
+
+}  // namespace
+
+void writeVolume(const std::string& path, const SdfVolume& volume) {
+    if (!volume.grid) throw ValueError(path + ": no grid to write");
+    openvdb::initialize();
+    AtomicFile out(path);
+    try {
+        openvdb::GridPtrVec grids;
+        grids.push_back(volume.grid);
+        if (!volume.surfacePoints.empty())
+            grids.push_back(pointGrid(volume.surfacePoints, 4 * volume.info.voxelSize));
+        openvdb::io::File file(out.tempPath());
+        file.write(grids);
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw IoError(path + ": cannot write volume: " + e.what());
+    }
+    makeUuidDeterministic(out.tempPath());
+    out.commit();
+}
+
+SdfVolume readVolume(const std::string& path) {
+    openvdb::initialize();
+    SdfVolume volume;
+    {
+        std::ifstream probe(path);
+        if (!probe) throw IoError(path + ": cannot open");
+    }
+    try {
+        openvdb::io::File file(path);
+        file.open(false);
+        if (!file.hasGrid("sdf")) throw InputError(path + ": no grid named 'sdf' (not a cloudsdf volume)");
+        auto base = file.readGrid("sdf");
+        volume.grid = openvdb::gridPtrCast<FloatGrid>(base);
+        if (!volume.grid) throw InputError(path + ": grid 'sdf' is not a float grid");
+        try {
+            volume.info = readInfo(*volume.grid);
+        } catch (const InputError& e) {
+            throw InputError(path + ": " + e.what());
+        }
+        if (file.hasGrid("surface_points")) {
+            auto pts = openvdb::gridPtrCast<openvdb::points::PointDataGrid>(file.readGrid("surface_points"));
+            if (pts) volume.surfacePoints = readPoints(*pts);
+        }
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw InputError(path + ": not a readable OpenVDB file: " + e.what());
+    }
+    return volume;
+}
+
+}  // namespace cloudsdf

@@ -1,0 +1,171 @@
+// Hidden point removal and the visibility sign (METHOD.md, 4-7).
+#include "support.h"
+
+#include <cloudsdf/error.h>
+#include <cloudsdf/views.h>
+#include <cloudsdf/visibility.h>
+
+#include <cmath>
+#include <random>
+
+using namespace cloudsdf;
+using namespace cloudsdf::test;
+
+namespace {
+
+PointCloud torusCloud(int n, double R, double r) {
+    PointCloud pts;
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(0, 2 * M_PI), w(0, 1);
+    while (int(pts.size()) < n) {
+        const double a = u(rng), b = u(rng);
+        // rejection by the area element (R + r cos b) for uniform density
+        if (w(rng) * (R + r) > R + r * std::cos(b)) continue;
+        pts.emplace_back((R + r * std::cos(b)) * std::cos(a), (R + r * std::cos(b)) * std::sin(a),
+                         r * std::sin(b));
+    }
+    return pts;
+}
+
+PointCloud randomInBox(int n, double half, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(-half, half);
+    PointCloud pts(n);
+    for (auto& p : pts) p = Vec3(u(rng), u(rng), u(rng));
+    return pts;
+}
+
+}  // namespace
+
+TEST(FibonacciSphere, PointsLieOnTheSphereAndSpreadEvenly) {
+    const PointCloud v = fibonacciSphere(50, 2.0);
+    ASSERT_EQ(v.size(), 50u);
+    Vec3 mean = Vec3::Zero();
+    for (const Vec3& p : v) {
+        EXPECT_NEAR(p.norm(), 2.0, 1e-12);
+        mean += p / 50.0;
+    }
+    EXPECT_LT(mean.norm(), 0.05);  // balanced around the origin
+    EXPECT_THROW(fibonacciSphere(0), ValueError);
+}
+
+TEST(ViewHull, FastSignTestAgreesWithEveryFacetOnRandomPoints) {
+    const PointCloud clouds[] = {fibonacciSphere(2000, 1.0), torusCloud(3000, 0.7, 0.3)};
+    const PointCloud queries = randomInBox(20000, std::sqrt(3.0), 11);
+    for (const PointCloud& cloud : clouds) {
+        for (const Vec3& c : fibonacciSphere(12, 2.0)) {
+            const double far = c.norm() + 1.75;
+            for (double gamma : {0.5, 1.0, 2.0}) {
+                ViewHull hull(cloud, c, far * std::pow(10.0, gamma));
+                ASSERT_FALSE(hull.flat());
+                int hidden = 0;
+                for (const Vec3& x : queries) {
+                    const bool fast = hull.sees(x);
+                    ASSERT_EQ(fast, hull.seesBruteForce(x)) << "view " << c.transpose() << " gamma " << gamma
+                                                            << " x " << x.transpose();
+                    hidden += !fast;
+                }
+                EXPECT_GT(hidden, 100);  // the test must see both answers
+            }
+        }
+    }
+}
+
+TEST(ViewHull, CullingBeforeQhullChangesNothing) {
+    // a noisy torus: a thick shell with many hidden points
+    PointCloud cloud = torusCloud(20000, 0.7, 0.25);
+    std::mt19937 rng(9);
+    std::normal_distribution<double> noise(0, 0.01);
+    for (Vec3& p : cloud) p += Vec3(noise(rng), noise(rng), noise(rng));
+    std::size_t culled = 0;
+    for (const Vec3& c : fibonacciSphere(6, 2.0)) {
+        for (double gamma : {0.5, 1.0, 2.0, 3.0}) {
+            const double R = 3.0 * std::pow(10.0, gamma);
+            const ViewHull fast(cloud, c, R, true, true), plain(cloud, c, R, true, false);
+            ASSERT_EQ(fast.visibleIndices(), plain.visibleIndices()) << "gamma " << gamma;
+            culled += fast.culledPoints();
+        }
+    }
+    EXPECT_GT(culled, 100000u);  // it must actually cull
+}
+
+TEST(ViewHull, SeesTheNearHemisphereOfASphere) {
+    const PointCloud cloud = fibonacciSphere(4000, 1.0);
+    const Vec3 c(0, 0, 2);
+    ViewHull hull(cloud, c, 10.0 * 3.0, false);
+    int wrong = 0;
+    for (int i : hull.visibleIndices()) wrong += cloud[i].z() < 0.45;  // horizon from z=2 is z=0.5
+    EXPECT_EQ(wrong, 0);
+    EXPECT_GT(hull.visibleIndices().size(), 800u);  // the cap above z = 0.5 holds a quarter (1000)
+}
+
+TEST(ViewHull, CoplanarInputSeenFromItsPlaneIsFlatAndVisible) {
+    PointCloud square;
+    for (int i = 0; i < 20; ++i)
+        for (int j = 0; j < 20; ++j) square.emplace_back(i / 19.0 - 0.5, j / 19.0 - 0.5, 0.0);
+    ViewHull inPlane(square, Vec3(2, 0, 0), 100.0);
+    EXPECT_TRUE(inPlane.flat());
+    EXPECT_EQ(inPlane.visibleIndices().size(), square.size());
+    EXPECT_TRUE(inPlane.sees(Vec3(0, 0, 0.1)));
+    ViewHull above(square, Vec3(0, 0, 2), 100.0);
+    EXPECT_FALSE(above.flat());
+}
+
+TEST(VisibilityModel, InsideOfAClosedSphereIsHiddenFromEveryView) {
+    const PointCloud cloud = fibonacciSphere(20000, 1.0);
+    VisibilitySettings s;
+    s.gammaSign = 1.0;
+    VisibilityModel model(cloud, s, std::sqrt(3.0) + 1e-6);
+    // METHOD.md: every query farther than 0.0156 from the surface gets the
+    // right sign at gamma 0.1..0.5 with 20,000 points; at gamma 1 a few
+    // interior misses remain, so allow 0.5% there.
+    int wrongInside = 0, wrongOutside = 0, inside = 0, outside = 0;
+    for (const Vec3& x : randomInBox(20000, 1.5, 3)) {
+        const double r = x.norm();
+        if (std::abs(r - 1.0) < 0.0156 || r > std::sqrt(3.0)) continue;
+        const int sign = model.sign(x);
+        if (r < 1) { ++inside; wrongInside += sign != -1; }
+        else { ++outside; wrongOutside += sign != 1; }
+    }
+    EXPECT_GT(inside, 1000);
+    EXPECT_EQ(wrongOutside, 0);
+    EXPECT_LE(wrongInside, inside / 200);
+}
+
+TEST(VisibilityModel, TorusHoleIsVisible) {
+    const PointCloud cloud = torusCloud(8000, 0.7, 0.3);
+    VisibilityModel model(cloud, VisibilitySettings{}, 1.8);
+    EXPECT_EQ(model.sign(Vec3(0, 0, 0)), 1);
+    EXPECT_EQ(model.sign(Vec3(0.7, 0, 0)), -1);   // inside the tube
+    EXPECT_EQ(model.sign(Vec3(0, -0.7, 0.1)), -1);
+    EXPECT_EQ(model.sign(Vec3(0, 0, 0.5)), 1);
+}
+
+TEST(VisibilityModel, HintChangesSpeedNotAnswers) {
+    const PointCloud cloud = torusCloud(3000, 0.7, 0.3);
+    VisibilityModel model(cloud, VisibilitySettings{}, 1.8);
+    int hint = 0;
+    for (const Vec3& x : randomInBox(5000, 1.0, 5)) ASSERT_EQ(model.sign(x, &hint), model.sign(x));
+}
+
+TEST(VisibilityModel, SurfaceSubsetDropsPointsBuriedInAThickShell) {
+    // Two concentric spheres: the inner one is hidden from every view.
+    PointCloud cloud = fibonacciSphere(3000, 1.0);
+    for (const Vec3& p : fibonacciSphere(1000, 0.8)) cloud.push_back(p);
+    VisibilitySettings s;
+    s.gammaSurface = 1.0;
+    VisibilityModel model(cloud, s, 1.8);
+    int inner = 0;
+    for (int i : model.surfaceIndices()) inner += i >= 3000;
+    EXPECT_EQ(inner, 0);
+    EXPECT_GT(model.surfaceIndices().size(), 2900u);
+}
+
+TEST(VisibilityModel, RejectsBadSettings) {
+    const PointCloud cloud = fibonacciSphere(100, 1.0);
+    VisibilitySettings s;
+    s.views = 0;
+    EXPECT_THROW(VisibilityModel(cloud, s, 1.8), ValueError);
+    EXPECT_THROW(VisibilityModel(cloud, VisibilitySettings{}, 2.5), ValueError);  // query beyond the views
+    EXPECT_THROW(VisibilityModel(PointCloud(3, Vec3::Zero()), VisibilitySettings{}, 1.8), InputError);
+}

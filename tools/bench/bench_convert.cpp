@@ -1,0 +1,131 @@
+// cloudsdf-bench: times `convert` phase by phase on a real cloud and prints a
+// table (read, filter, HPR, voxels, write; band voxels; peak memory). Each
+// configuration runs in a child process so its peak memory is its own.
+//
+//     build/cloudsdf-bench [--cloud ../shared/data/corn50/10.ply]
+//                          [--resolutions 128,256,512] [--repeat 3]
+#include <cloudsdf/io.h>
+#include <cloudsdf/volume.h>
+
+#include <CLI/CLI.hpp>
+#include <openvdb/util/NullInterrupter.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <thread>
+#include <unistd.h>
+
+using namespace cloudsdf;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+// Records when each named phase of the library starts and ends.
+struct PhaseTimer : openvdb::util::NullInterrupter {
+    std::map<std::string, double> seconds;
+    std::string current;
+    Clock::time_point t0;
+    void start(const char* name) override { current = name ? name : ""; t0 = Clock::now(); }
+    void end() override { seconds[current] += std::chrono::duration<double>(Clock::now() - t0).count(); }
+};
+
+struct Row {
+    double read = 0, filter = 0, hpr = 0, index = 0, voxels = 0, write = 0, total = 0;
+    double bandVoxels = 0, surface = 0, filtered = 0;
+    double cpu = 0;  // user + system seconds of the whole run (all threads)
+};
+
+Row runOnce(const std::string& cloudPath, int resolution, const std::string& outPath,
+            const VisibilitySettings& visibility) {
+    Row r;
+    const auto t0 = Clock::now();
+    PointCloud cloud = readCloud(cloudPath);
+    const auto t1 = Clock::now();
+    ConvertSettings s;
+    s.volume.resolution = resolution;
+    s.sdf.visibility = visibility;
+    PhaseTimer timer;
+    SdfVolume v = convertCloud(cloud, s, &timer);
+    const auto t2 = Clock::now();
+    writeVolume(outPath, v);
+    const auto t3 = Clock::now();
+    r.read = std::chrono::duration<double>(t1 - t0).count();
+    r.filter = timer.seconds["Outlier removal"];
+    r.hpr = timer.seconds["Hidden point removal"];
+    r.index = timer.seconds["Distance index"];
+    r.voxels = timer.seconds["Signed distance per voxel"];
+    r.write = std::chrono::duration<double>(t3 - t2).count();
+    r.total = std::chrono::duration<double>(t3 - t0).count();
+    r.bandVoxels = double(v.info.activeVoxels);
+    r.surface = double(v.info.surfacePoints);
+    r.filtered = double(v.info.pointsFiltered);
+    return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"cloudsdf-bench: per-phase timing of convert"};
+    std::string cloudPath = "../shared/data/corn50/10.ply";
+    std::vector<int> resolutions{128, 256, 512};
+    int repeat = 3;
+    VisibilitySettings visibility;
+    app.add_option("--cloud", cloudPath, "point cloud to convert")->capture_default_str();
+    app.add_option("--resolutions", resolutions, "resolutions to time")->delimiter(',')->capture_default_str();
+    app.add_option("--repeat", repeat, "runs per resolution; the median is printed")->capture_default_str();
+    app.add_option("--gamma-sign", visibility.gammaSign, "sign-test HPR gamma")->capture_default_str();
+    app.add_option("--gamma-surface", visibility.gammaSurface, "surface HPR gamma")->capture_default_str();
+    CLI11_PARSE(app, argc, argv);
+
+    std::printf("cloud %s, %d views, eps 0.02, gamma sign %.2f, gamma surface %.2f, %u hardware threads, "
+                "median of %d runs\n", cloudPath.c_str(), visibility.views, visibility.gammaSign,
+                visibility.gammaSurface, std::thread::hardware_concurrency(), repeat);
+    std::printf("%6s %7s %7s %7s %7s %8s %7s %8s %8s %11s %9s %9s\n", "res", "read", "filter", "hpr",
+                "index", "voxels", "write", "wall", "cpu", "band vox", "surface", "peak MiB");
+    for (int res : resolutions) {
+        std::vector<Row> rows;
+        long peakKiB = 0;
+        for (int k = 0; k < repeat; ++k) {
+            int fd[2];
+            if (pipe(fd) != 0) return 1;
+            const pid_t pid = fork();
+            if (pid == 0) {
+                close(fd[0]);
+                openvdb::initialize();
+                Row r;
+                try {
+                    r = runOnce(cloudPath, res, "/tmp/cloudsdf-bench-" + std::to_string(getpid()) + ".vdb", visibility);
+                } catch (const std::exception& e) {
+                    std::fprintf(stderr, "error: %s\n", e.what());
+                    _exit(1);
+                }
+                std::remove(("/tmp/cloudsdf-bench-" + std::to_string(getpid()) + ".vdb").c_str());
+                if (write(fd[1], &r, sizeof r) != sizeof r) _exit(1);
+                _exit(0);
+            }
+            close(fd[1]);
+            Row r;
+            const bool ok = read(fd[0], &r, sizeof r) == sizeof r;
+            close(fd[0]);
+            int status = 0;
+            rusage usage{};
+            wait4(pid, &status, 0, &usage);
+            if (!ok || !WIFEXITED(status) || WEXITSTATUS(status) != 0) return 1;
+            r.cpu = usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
+                    1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+            rows.push_back(r);
+            peakKiB = std::max(peakKiB, usage.ru_maxrss);
+        }
+        std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.total < b.total; });
+        const Row& m = rows[rows.size() / 2];
+        std::printf("%6d %7.3f %7.3f %7.3f %7.3f %8.3f %7.3f %8.3f %8.3f %11.0f %9.0f %9.0f\n", res, m.read,
+                    m.filter, m.hpr, m.index, m.voxels, m.write, m.total, m.cpu, m.bandVoxels, m.surface,
+                    peakKiB / 1024.0);
+    }
+    return 0;
+}

@@ -1,0 +1,66 @@
+#include "progress.h"
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <mutex>
+#include <unistd.h>
+
+namespace cloudsdf::cli {
+
+namespace {
+std::atomic<bool> gInterrupted{false};
+std::mutex gPrintMutex;
+extern "C" void onSigint(int) { gInterrupted = true; }
+}  // namespace
+
+bool interruptRequested() { return gInterrupted.load(); }
+void installInterruptHandler() { std::signal(SIGINT, onSigint); }
+
+Progress::Progress(bool quiet) : quiet_(quiet), tty_(isatty(STDERR_FILENO) != 0) {}
+
+void Progress::start(const char* name) {
+    task_ = name ? name : "";
+    lastPercent_ = -1;
+}
+
+void Progress::end() {
+    if (!quiet_ && tty_ && lastPercent_ >= 0) {
+        std::lock_guard<std::mutex> lock(gPrintMutex);
+        std::fprintf(stderr, "\r\033[K");
+        std::fflush(stderr);
+    }
+    lastPercent_ = -1;
+}
+
+bool Progress::wasInterrupted(int percent) {
+    if (!quiet_ && tty_ && percent >= 0 && percent != lastPercent_) {
+        std::lock_guard<std::mutex> lock(gPrintMutex);
+        lastPercent_ = percent;
+        std::fprintf(stderr, "\r\033[K%s %3d%%", task_.c_str(), percent);
+        std::fflush(stderr);
+    }
+    return gInterrupted.load();
+}
+
+void Progress::phase(const std::string& name) {
+    phase_ = name;
+    phaseStart_ = std::chrono::steady_clock::now();
+    if (!quiet_ && tty_) {
+        std::lock_guard<std::mutex> lock(gPrintMutex);
+        std::fprintf(stderr, "%s ...", name.c_str());
+        std::fflush(stderr);
+    }
+}
+
+void Progress::done(const std::string& detail) {
+    if (quiet_) return;
+    const auto ms = std::chrono::duration<double, std::milli>(
+                        std::chrono::steady_clock::now() - phaseStart_).count();
+    std::lock_guard<std::mutex> lock(gPrintMutex);
+    if (tty_) std::fprintf(stderr, "\r\033[K");
+    std::fprintf(stderr, "%s [done, %.0f ms%s%s]\n", phase_.c_str(), ms,
+                 detail.empty() ? "" : " : ", detail.c_str());
+}
+
+}  // namespace cloudsdf::cli

@@ -1,0 +1,38 @@
+#pragma once
+// Progress on stderr while it is a terminal, through OpenVDB's interrupter
+// interface (the same object drives OpenVDB's own tools), plus PCL-style
+// phase reports ("Loading plant.ply [done, 120 ms : 70870 points]").
+#include <openvdb/util/NullInterrupter.h>
+
+#include <chrono>
+#include <string>
+
+namespace cloudsdf::cli {
+
+class Progress : public openvdb::util::NullInterrupter {
+public:
+    /// quiet: print nothing. Otherwise a live percentage on a terminal, and
+    /// one line per finished phase on stderr either way.
+    explicit Progress(bool quiet);
+    void start(const char* name = nullptr) override;
+    void end() override;
+    bool wasInterrupted(int percent = -1) override;
+
+    /// A phase of the command: prints "name [done, N ms : detail]".
+    void phase(const std::string& name);
+    void done(const std::string& detail = "");
+
+private:
+    bool quiet_;
+    bool tty_;
+    std::string task_;
+    int lastPercent_ = -1;
+    std::string phase_;
+    std::chrono::steady_clock::time_point phaseStart_;
+};
+
+/// Set by SIGINT; polled by Progress::wasInterrupted.
+bool interruptRequested();
+void installInterruptHandler();
+
+}  // namespace cloudsdf::cli

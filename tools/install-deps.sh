@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Installs what cloudsdf needs from Debian's packages, skipping what is there.
+set -euo pipefail
+packages=(build-essential cmake ninja-build pkg-config
+          libopenvdb-dev libtbb-dev libeigen3-dev libqhull-dev libopenmesh-dev libpcl-dev
+          libcli11-dev libzip-dev zlib1g-dev libpng-dev nlohmann-json3-dev libnanoflann-dev
+          libgtest-dev libblosc-dev
+          python3 python3-numpy python3-openvdb python3-open3d)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: everything is installed"
+  exit 0
+fi
+echo "install-deps: installing ${missing[*]}"
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
