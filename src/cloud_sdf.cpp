@@ -50,10 +50,14 @@ CloudSdf::CloudSdf(const PointCloud& raw, const SdfSettings& settings,
           PointCloud surface;
           surface.reserve(visibility_->surfaceIndices().size());
           for (int i : visibility_->surfaceIndices()) surface.push_back(points_[i]);
+          if (surface.empty()) throw InputError("no surface points");
+          SurfaceDistance index(surface, settings_.distance, settings_.plane);
           if (interrupter) interrupter->end();
-          return surface;
+          return index;
       }()) {
     counts_.surfacePoints = distance_.points().size();
+    if (settings_.distance == DistanceMode::Plane)
+        for (double s : distance_.plane().spacing()) slack_ = std::max(slack_, s);
 }
 
 }  // namespace cloudsdf

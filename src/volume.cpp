@@ -97,7 +97,8 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
         for (std::size_t l = range.begin(); l != range.end(); ++l) {
             auto& leaf = leaves.leaf(l);
             const openvdb::Vec3d c = transform->indexToWorld(leaf.origin().asVec3d() + openvdb::Vec3d(3.5));
-            if (sdf.distance(Vec3(c.x(), c.y(), c.z())) - leafHalfDiagonal > reach) continue;
+            if (sdf.pointDistance(Vec3(c.x(), c.y(), c.z())) - leafHalfDiagonal - sdf.distanceSlack() > reach)
+                continue;
             int hint = 0;
             bool any = false;
             for (auto v = leaf.beginValueAll(); v; ++v) {
@@ -146,6 +147,7 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     info.offset = sdf.normalization().offset;
     info.scale = sdf.normalization().scale;
     info.eps = eps;
+    info.distance = distanceModeName(s.distance);
     info.views = s.visibility.views;
     info.viewRadius = s.visibility.viewRadius;
     info.gammaSign = s.visibility.gammaSign;
@@ -186,6 +188,7 @@ void writeInfo(const VolumeInfo& i, openvdb::GridBase& g) {
     g.insertMeta("offset", openvdb::Vec3DMetadata(openvdb::Vec3d(i.offset.x(), i.offset.y(), i.offset.z())));
     g.insertMeta("scale", openvdb::DoubleMetadata(i.scale));
     g.insertMeta("eps", openvdb::DoubleMetadata(i.eps));
+    g.insertMeta("distance", openvdb::StringMetadata(i.distance));
     g.insertMeta("views", openvdb::Int32Metadata(i.views));
     g.insertMeta("view_radius", openvdb::DoubleMetadata(i.viewRadius));
     g.insertMeta("gamma_sign", openvdb::DoubleMetadata(i.gammaSign));
@@ -219,6 +222,7 @@ VolumeInfo readInfo(const openvdb::GridBase& g) {
     i.offset = Vec3(o.x(), o.y(), o.z());
     i.scale = get("scale", 0.0);
     i.eps = get("eps", 0.0);
+    i.distance = get("distance", std::string());
     i.views = get("views", 0);
     i.viewRadius = get("view_radius", 0.0);
     i.gammaSign = get("gamma_sign", 0.0);

@@ -11,6 +11,7 @@
 #include "cloudsdf/distance.h"
 #include "cloudsdf/filter.h"
 #include "cloudsdf/normalize.h"
+#include "cloudsdf/plane_distance.h"
 #include "cloudsdf/visibility.h"
 
 #include <openvdb/util/NullInterrupter.h>
@@ -26,6 +27,10 @@ struct SdfSettings {
                                         ///< cloud is taken as already normalized
     VisibilitySettings visibility;
     double eps = 0.02;                  ///< eps of eq. (1), normalized units {0.02}
+    /// dist(x): Point is eq. (3); Plane removes its sparse-sampling
+    /// overestimate near the surface (docs/eval.md measures both) {Plane}
+    DistanceMode distance = DistanceMode::Plane;
+    PlaneDistanceSettings plane;
     /// Queries reach |x| <= max(sqrt(3), max|p| + queryMargin): the cube
     /// [-1,1]^3 and a margin around the cloud. Sets the sign-test radius.
     double queryMargin = 0.25;
@@ -49,8 +54,13 @@ public:
     double operator()(const Vec3& x, int* hint = nullptr) const {
         return sign(x, hint) * distance(x) - settings_.eps;
     }
-    /// dist(x), eq. (3)
+    /// dist(x): eq. (3), or its plane-corrected form (settings().distance)
     double distance(const Vec3& x) const { return distance_(x); }
+    /// eq. (3) exactly, whatever the mode
+    double pointDistance(const Vec3& x) const { return distance_.pointDistance(x); }
+    /// distance(x) >= pointDistance(x) - distanceSlack() everywhere: lets
+    /// callers cull with the cheap eq. (3)
+    double distanceSlack() const { return slack_; }
     /// vis(x), eq. (2)
     int sign(const Vec3& x, int* hint = nullptr) const { return visibility_->sign(x, hint); }
 
@@ -70,7 +80,8 @@ private:
     CloudCounts counts_;
     PointCloud points_;
     std::unique_ptr<VisibilityModel> visibility_;
-    PointDistance distance_;
+    SurfaceDistance distance_;
+    double slack_ = 0;
 };
 
 }  // namespace cloudsdf

@@ -95,8 +95,8 @@ struct VisibilitySettings {
     /// that will be queried). See docs/parameters.md for the measurement. {1}
     double gammaSign = 1.0;
     /// Surface-selection radius: R = 10^gammaSurface * max |p - C| over the
-    /// cloud. {2.5}
-    double gammaSurface = 2.5;
+    /// cloud. See docs/parameters.md. {2}
+    double gammaSurface = 2.0;
 };
 
 /// The k sign hulls of eq. (2) and the surface subset P_s (METHOD.md, 5).

@@ -37,9 +37,10 @@ struct VolumeInfo {
     Vec3 offset = Vec3::Zero();   ///< normalized = (x + offset) * scale
     double scale = 1.0;
     double eps = 0.02;
+    std::string distance = "plane";  ///< dist(x) mode: "point" (eq. 3) or "plane"
     int views = 50;
     double viewRadius = 2.0;
-    double gammaSign = 1.0, gammaSurface = 2.5;
+    double gammaSign = 1.0, gammaSurface = 2.0;
     double hprRadiusSign = 0, hprRadiusSurface = 0;  ///< largest R over the views
     int resolution = 256;
     double voxelSize = 2.0 / 256;

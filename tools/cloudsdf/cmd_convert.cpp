@@ -19,6 +19,7 @@ struct ConvertOptions {
     std::string input, output;
     ConvertSettings settings;
     bool noFilter = false, noNormalize = false, quiet = false;
+    std::string distance = "plane";
     int threads = 0;
     unsigned seed = 0;
 };
@@ -30,6 +31,7 @@ int runConvert(const ConvertOptions& o) {
     ConvertSettings s = o.settings;
     s.sdf.filter = !o.noFilter;
     s.sdf.normalize = !o.noNormalize;
+    s.sdf.distance = parseDistanceMode(o.distance);
     Progress progress(o.quiet);
 
     progress.phase("Loading " + o.input);
@@ -68,6 +70,9 @@ std::function<int()> setupConvert(CLI::App& app) {
         ->capture_default_str()->check(CLI::Range(0.0, 0.5));
     app.add_option("--views", s.sdf.visibility.views, "viewpoints on a sphere of radius 2")
         ->capture_default_str()->check(CLI::Range(1, 10000));
+    app.add_option("--distance", o->distance,
+                   "dist(x): point (eq. 3 of the paper) or plane (local tangent planes near the cloud)")
+        ->capture_default_str()->check(CLI::IsMember({"point", "plane"}));
     app.add_option("--band", s.volume.band,
                    "half-width of the active band, normalized units (0: 0.1 + eps + 2 voxels)")
         ->capture_default_str()->check(CLI::Range(0.0, 2.0));

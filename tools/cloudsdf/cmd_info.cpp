@@ -30,6 +30,7 @@ int runInfo(const InfoOptions& o) {
     j["offset"] = {i.offset.x(), i.offset.y(), i.offset.z()};
     j["scale"] = i.scale;
     j["eps"] = i.eps;
+    j["distance"] = i.distance;
     j["views"] = i.views;
     j["view_radius"] = i.viewRadius;
     j["gamma_sign"] = i.gammaSign;

@@ -54,7 +54,7 @@ void Progress::phase(const std::string& name) {
 }
 
 void Progress::done(const std::string& detail) {
-    if (quiet_) return;
+    if (quiet_ || !tty_) return;  // scripts reading stderr see only errors
     const auto ms = std::chrono::duration<double, std::milli>(
                         std::chrono::steady_clock::now() - phaseStart_).count();
     std::lock_guard<std::mutex> lock(gPrintMutex);

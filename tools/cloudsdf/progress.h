@@ -11,8 +11,9 @@ namespace cloudsdf::cli {
 
 class Progress : public openvdb::util::NullInterrupter {
 public:
-    /// quiet: print nothing. Otherwise a live percentage on a terminal, and
-    /// one line per finished phase on stderr either way.
+    /// quiet: print nothing. Otherwise, while stderr is a terminal, a live
+    /// percentage and one line per finished phase; nothing when it is not
+    /// (pipes and logs then hold only errors and warnings).
     explicit Progress(bool quiet);
     void start(const char* name = nullptr) override;
     void end() override;

@@ -1,0 +1,125 @@
+#pragma once
+// Stage 8: area and volume of the eps-corrected model, and the one-sided
+// area of its thin parts (leaves) -- METHOD.md, "Measuring leaf area
+// through eps"; method and error in docs/area.md.
+//
+//     SdfVolume v = readVolume("plant.vdb");
+//     AreaMeasure m = measureVolume(v);
+//     double leaf = m.cloudArea(m.total.leafArea);   // cloud units^2
+//
+// The model f = vis * dist - eps of a sheet is a slab of half-thickness eps
+// around it; of a solid, the solid inflated by eps. Where only a sheet lies
+// beneath the surface, f never drops below -eps (dist >= 0, vis = +1);
+// inside a solid it does (vis = -1). So each surface vertex is classified
+// by the minimum of f along its inward normal, over (1 + thickDepth) eps +
+// 2 voxels: thin if it stays above -(1 + thickDepth) eps, thick otherwise.
+//
+// One-sided leaf area of the thin surface, two estimators:
+//  - Medial (default): move every thin vertex v by eps (+ f(v)) against its
+//    normal, onto the sheet (the surface is the eps-offset of the sheet, so
+//    that is the sheet point nearest v); the slab's two sides then both
+//    cover the sheet, its rounded rim collapses onto the sheet's boundary:
+//        A = 1/2 sum over thin triangles of  n_T . (vector area of T moved).
+//    Flat parts do not depend on eps at all, which makes it several times
+//    less sensitive to the slab's true thickness than Steiner's formula.
+//  - Steiner: A = V_thin / eps - S_thin / 2 (METHOD.md), with V_thin the
+//    volume between the thin triangles and their moved copies.
+#include "cloudsdf/mesh.h"
+
+#include <openvdb/util/NullInterrupter.h>
+
+#include <cstddef>
+#include <vector>
+
+namespace cloudsdf {
+
+struct SdfVolume;
+
+/// How the total area S and volume V of a volume are measured.
+enum class MeasureMethod {
+    Mesh,      ///< sums over the extracted triangles (default: see docs/area.md)
+    LevelSet,  ///< OpenVDB's LevelSetMeasure (smeared Dirac delta, 3 voxels wide)
+};
+
+/// Which estimator gives PartMeasure::leafArea.
+enum class LeafAreaMethod {
+    Medial,   ///< projection onto the sheet (default)
+    Steiner,  ///< V_thin / eps - S_thin / 2
+};
+
+struct MeasureSettings {
+    MeasureMethod method = MeasureMethod::Mesh;
+    LeafAreaMethod leafMethod = LeafAreaMethod::Medial;
+    /// A vertex is thick where f along its inward normal drops below
+    /// -(1 + thickDepth) eps: parts whose own half-thickness exceeds
+    /// thickDepth * eps {0.25}; > 0.
+    double thickDepth = 0.25;
+    /// Adaptivity of the mesh measured (0 .. 1) {0}.
+    double adaptivity = 0.0;
+    /// Keep the measured mesh and its per-triangle classification in the
+    /// result (AreaMeasure::mesh, thin, medial) {false}.
+    bool keepMesh = false;
+};
+
+/// The measures of one part of the model (everything, or one connected
+/// component); units as stated by the AreaMeasure that holds it.
+struct PartMeasure {
+    double area = 0;         ///< S: area of the eps-model's surface
+    double volume = 0;       ///< V: volume it encloses
+    double thinArea = 0;     ///< S over thin surface (leaves)
+    double thickArea = 0;    ///< S over thick surface (stalk): area - thinArea
+    /// The thick surface deflated by eps (Steiner: S - 2 eps M + eps^2 K from
+    /// the mesh's curvature): the scanned surface of the thick parts.
+    double thickAreaCore = 0;
+    double thinVolume = 0;   ///< volume between thin surface and the sheet (Steiner's V_thin)
+    double leafArea = 0;     ///< one-sided area of the thin parts, by the chosen method
+    double leafAreaMedial = 0;
+    double leafAreaSteiner = 0;
+    std::size_t triangles = 0;
+    std::size_t thinTriangles = 0;
+    Vec3 boundsMin = Vec3::Zero(), boundsMax = Vec3::Zero();
+};
+
+struct AreaMeasure {
+    /// Normalization of the measured volume: normalized = (x + offset) * scale.
+    double scale = 1.0;
+    /// eps in normalized units; 0 when measuring a mesh (no eps, no thin/thick split).
+    double eps = 0.0;
+    bool hasThickness = false;     ///< thin/thick split and leaf area available
+    PartMeasure total;             ///< normalized units (mesh input: the mesh's units)
+    /// Connected components of the surface, largest area first, normalized units.
+    std::vector<PartMeasure> components;
+    double seconds = 0;            ///< time spent measuring (meshing included)
+
+    /// With MeasureSettings::keepMesh: the measured surface (normalized
+    /// units), whether each triangle counted as thin, and each vertex moved
+    /// onto the sheet (meaningful for vertices of thin triangles).
+    TriangleMesh mesh;
+    std::vector<char> thin;
+    std::vector<Vec3> medial;
+
+    /// normalized -> cloud units
+    double cloudLength(double l) const { return l / scale; }
+    double cloudArea(double a) const { return a / (scale * scale); }
+    double cloudVolume(double v) const { return v / (scale * scale * scale); }
+};
+
+/// Measure the zero level set of a volume's "sdf" grid (its eps-model).
+/// Reports normalized units; AreaMeasure::cloud* convert.
+/// @throw InputError the volume has no surface; ValueError bad settings; Interrupted
+AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settings = {},
+                          openvdb::util::NullInterrupter* interrupter = nullptr);
+
+/// Measure a closed triangle mesh (area, enclosed volume, components), in the
+/// mesh's own units (scale 1, no eps: no leaf area).
+/// @throw InputError no triangles
+AreaMeasure measureMesh(const TriangleMesh& mesh);
+
+/// Signed enclosed volume (divergence theorem); positive for a closed,
+/// outward-oriented mesh.
+double meshVolume(const TriangleMesh& mesh);
+/// Connected components (triangles sharing a vertex): one label per triangle,
+/// 0 .. count-1, numbered by first triangle. Returns count.
+int meshComponents(const TriangleMesh& mesh, std::vector<int>& label);
+
+}  // namespace cloudsdf

@@ -1,0 +1,115 @@
+#pragma once
+// A better dist(x) than eq. (3) near the surface.
+//
+// Eq. (3), the distance to the nearest surface point, overestimates the
+// distance to the sampled surface by about half the sample spacing: on the
+// surface itself it is |x - p| ~ 0.5 / sqrt(density) instead of 0, so the
+// zero set of f shrinks into bubbles around the points and the paper's
+// surface error (its Figs. 3 and 4) is dominated by it. PlaneDistance fits a
+// tangent plane to each surface point's k nearest neighbours (PCA: the
+// eigenvector of the smallest eigenvalue of the neighbourhood covariance, as
+// PCL's NormalEstimation does) and answers, near the cloud, the distance to
+// the Gaussian-weighted mean of the planes of the query's nearest points (a
+// moving-least-squares-style implicit, continuous in x; planes on another
+// sheet than the nearest point's, such as the far side of a thin part or the
+// other face of a crease, are left out). Away from the cloud it blends
+// smoothly to eq. (3), over a distance tied to the local sample spacing, so
+// that plane extensions never create surface where there are no points:
+//
+//   p0, d0 = nearest surface point and |x - p0|                (eq. 3)
+//   h      = local spacing at p0 (1 / sqrt(local density))
+//   s_i    = n_i . (x - p_i), n_i turned to agree with n_0
+//   dp     = |sum w_i s_i| / sum w_i,  w_i = exp(-|x - p_i|^2 / (width h)^2)
+//   dp     = clamp(dp, d0 - cover * h, d0)
+//   t      = smoothstep((d0 - start h) / ((end - start) h))
+//   dist   = (1 - t) dp + t d0
+//
+// Measured (docs/eval.md): the mean surface error at 100 points per unit
+// area falls from 2.5% of the object's size (eq. 3) to 0.5-0.7% (spot, fandisk).
+//
+//     PlaneDistance dist(sdf.surfacePoints());     // normalized units
+//     double d = dist(x);                          // >= 0, thread-safe
+//
+#include "cloudsdf/cloud.h"
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace cloudsdf {
+
+/// Which dist(x) the cloud SDF uses.
+enum class DistanceMode {
+    Point,  ///< eq. (3) of the paper: distance to the nearest surface point
+    Plane,  ///< PlaneDistance: local tangent planes near the cloud {default}
+};
+
+/// "point" or "plane". @throw ValueError anything else
+DistanceMode parseDistanceMode(const std::string& name);
+const char* distanceModeName(DistanceMode mode);
+
+struct PlaneDistanceSettings {
+    int normalNeighbors = 10;  ///< k of the PCA plane fit (and of the spacing) {10}; >= 3
+    int queryNeighbors = 6;    ///< planes blended per query {6}; >= 1
+    /// Width of the Gaussian weights, in units of h {0.5}; > 0.
+    double weightWidth = 0.5;
+    /// Blend to eq. (3) between d0 = blendStart * h {1.5} and blendEnd * h {3};
+    /// 0 <= blendStart < blendEnd.
+    double blendStart = 1.5;
+    double blendEnd = 3.0;
+    double cover = 1.0;
+};
+
+/// dist(x) over a fixed point set with local tangent planes. Thread-safe.
+class PlaneDistance {
+public:
+    /// @param points #P_s surface points (copied), normalized units
+    /// @throw InputError empty set; ValueError bad settings
+    explicit PlaneDistance(const PointCloud& points, const PlaneDistanceSettings& settings = {});
+    ~PlaneDistance();
+    PlaneDistance(PlaneDistance&&) noexcept;
+    PlaneDistance& operator=(PlaneDistance&&) noexcept;
+
+    /// The blended distance described above, >= 0, never more than eq. (3).
+    double operator()(const Vec3& x) const;
+    /// eq. (3): distance to the nearest point.
+    double pointDistance(const Vec3& x) const;
+
+    const PointCloud& points() const;
+    /// Unit normals of the fitted planes, unoriented (#P_s).
+    const std::vector<Vec3>& normals() const;
+    /// Local sample spacing h at each point (#P_s), normalized units.
+    const std::vector<double>& spacing() const;
+    const PlaneDistanceSettings& settings() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+/// The distance a CloudSdf uses, chosen at run time: one object that
+/// answers either eq. (3) or PlaneDistance. Thread-safe.
+///
+///     SurfaceDistance dist(surfacePoints, DistanceMode::Plane);
+///     double d = dist(x);
+class SurfaceDistance {
+public:
+    /// @throw InputError empty set; ValueError bad settings
+    SurfaceDistance(const PointCloud& points, DistanceMode mode,
+                    const PlaneDistanceSettings& settings = {});
+    double operator()(const Vec3& x) const {
+        return mode_ == DistanceMode::Plane ? (*plane_)(x) : plane_->pointDistance(x);
+    }
+    /// eq. (3) whatever the mode: 1-Lipschitz, for conservative culling
+    /// (dist(x) >= pointDistance(x) - cover * h, and equal beyond blendEnd * h).
+    double pointDistance(const Vec3& x) const { return plane_->pointDistance(x); }
+    DistanceMode mode() const { return mode_; }
+    const PointCloud& points() const { return plane_->points(); }
+    const PlaneDistance& plane() const { return *plane_; }
+
+private:
+    DistanceMode mode_;
+    std::shared_ptr<const PlaneDistance> plane_;
+};
+
+}  // namespace cloudsdf

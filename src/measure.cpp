@@ -1,0 +1,413 @@
+// Stage 8: area, volume and leaf area of the eps-model (see measure.h and
+// docs/area.md for the method and its measured error).
+#include "cloudsdf/measure.h"
+
+#include "cloudsdf/error.h"
+#include "cloudsdf/volume.h"
+
+#include <openvdb/tools/Interpolation.h>
+#include <openvdb/tools/LevelSetMeasure.h>
+
+#include <Eigen/Eigenvalues>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <unordered_map>
+
+namespace cloudsdf {
+
+namespace {
+
+struct VertexInfo {
+    Vec3 medial = Vec3::Zero();  // the vertex moved onto the sheet (thin vertices)
+    Vec3 normal = Vec3::Zero();  // outward unit normal (the grid's gradient)
+    Vec3 sheet = Vec3::Zero();   // the sheet's unit normal at `medial` (unoriented)
+    bool thick = false;
+};
+
+int findRoot(std::vector<int>& parent, int i) {
+    while (parent[i] != i) {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    return i;
+}
+
+// Signed volume of the closed polyhedron between triangle (v0 v1 v2),
+// outward, and its moved copy (m0 m1 m2) beneath it.
+double prismVolume(const Vec3 v[3], const Vec3 m[3]) {
+    const Vec3 o = v[0];
+    auto tet = [&](const Vec3& a, const Vec3& b, const Vec3& c) {
+        return (a - o).dot((b - o).cross(c - o)) / 6.0;
+    };
+    double vol = tet(v[0], v[1], v[2]) + tet(m[0], m[2], m[1]);
+    for (int e = 0; e < 3; ++e) {
+        const int a = e, b = (e + 1) % 3;
+        vol += tet(v[a], m[a], m[b]) + tet(v[a], m[b], v[b]);
+    }
+    return vol;
+}
+
+void accumulateBounds(PartMeasure& p, const Vec3& x, bool first) {
+    if (first) {
+        p.boundsMin = p.boundsMax = x;
+    } else {
+        p.boundsMin = p.boundsMin.cwiseMin(x);
+        p.boundsMax = p.boundsMax.cwiseMax(x);
+    }
+}
+
+// Steiner's formula for parallel surfaces, A(-eps) = A - 2 eps M + eps^2 K,
+// per triangle: the eps-model's thick surface deflated back by eps, i.e. the
+// scanned surface of the thick parts. M (integrated mean curvature) from the
+// dihedral angles, 1/2 |e| theta_e per edge, half to each of its triangles;
+// K (integrated Gaussian curvature) from the angle deficits, each corner's
+// share 2 pi / valence - angle. Returns -2 eps M_t + eps^2 K_t per triangle.
+std::vector<double> thickCurvatureTerms(const TriangleMesh& mesh, double eps) {
+    const std::size_t nt = mesh.triangles.size();
+    std::vector<double> term(nt, 0.0);
+    std::vector<Vec3> normal(nt);
+    for (std::size_t t = 0; t < nt; ++t) {
+        const auto& f = mesh.triangles[t];
+        const Vec3 n = (mesh.vertices[f[1]] - mesh.vertices[f[0]]).cross(mesh.vertices[f[2]] - mesh.vertices[f[0]]);
+        normal[t] = n.norm() > 0 ? Vec3(n.normalized()) : Vec3::Zero();
+    }
+    std::unordered_map<std::uint64_t, std::size_t> firstFace;
+    firstFace.reserve(nt * 3 / 2);
+    std::vector<int> valence(mesh.vertices.size(), 0);
+    for (std::size_t t = 0; t < nt; ++t) {
+        const auto& f = mesh.triangles[t];
+        for (int e = 0; e < 3; ++e) {
+            const int a = f[e], b = f[(e + 1) % 3];
+            ++valence[a];
+            const std::uint64_t key = (std::uint64_t(std::min(a, b)) << 32) | std::uint32_t(std::max(a, b));
+            auto [it, inserted] = firstFace.emplace(key, t);
+            if (inserted) continue;
+            const std::size_t u = it->second;  // the other face; a -> b runs as in face t
+            const Vec3 edge = mesh.vertices[b] - mesh.vertices[a];
+            const double len = edge.norm();
+            if (len <= 0) continue;
+            const double theta = std::atan2(normal[t].cross(normal[u]).dot(edge / len), normal[t].dot(normal[u]));
+            const double half = -2 * eps * 0.25 * len * theta;  // -2 eps * (1/2 |e| theta) / 2
+            term[t] += half;
+            term[u] += half;
+        }
+    }
+    constexpr double kTwoPi = 6.283185307179586;
+    for (std::size_t t = 0; t < nt; ++t) {
+        const auto& f = mesh.triangles[t];
+        for (int k = 0; k < 3; ++k) {
+            const Vec3 p = mesh.vertices[f[k]];
+            const Vec3 e1 = mesh.vertices[f[(k + 1) % 3]] - p, e2 = mesh.vertices[f[(k + 2) % 3]] - p;
+            const double angle = std::atan2(e1.cross(e2).norm(), e1.dot(e2));
+            term[t] += eps * eps * (kTwoPi / std::max(1, valence[f[k]]) - angle);
+        }
+    }
+    return term;
+}
+
+// The sheet's normal at every thin vertex's moved position: the direction of
+// least spread (principal component analysis) of the moved positions within
+// eps of it. On the flat of a leaf that is the leaf's normal; at its rim,
+// where the moved vertices spread across the (noisy) sheet's thickness, it is
+// still the leaf's normal, not the rim's.
+void sheetNormals(std::vector<VertexInfo>& info, double radius) {
+    auto cellOf = [radius](const Vec3& p) {
+        return Eigen::Vector3i(int(std::floor(p[0] / radius)), int(std::floor(p[1] / radius)),
+                               int(std::floor(p[2] / radius)));
+    };
+    auto pack = [](const Eigen::Vector3i& c) {
+        return (std::uint64_t(std::uint32_t(c[0] + (1 << 20)) & 0x1fffff) << 42) |
+               (std::uint64_t(std::uint32_t(c[1] + (1 << 20)) & 0x1fffff) << 21) |
+               std::uint64_t(std::uint32_t(c[2] + (1 << 20)) & 0x1fffff);
+    };
+    std::unordered_map<std::uint64_t, std::vector<int>> cells;
+    for (std::size_t i = 0; i < info.size(); ++i)
+        if (!info[i].thick) cells[pack(cellOf(info[i].medial))].push_back(int(i));
+    const double r2 = radius * radius;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, info.size(), 2048),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+            VertexInfo& vi = info[i];
+            if (vi.thick) continue;
+            const Eigen::Vector3i c = cellOf(vi.medial);
+            Vec3 sum = Vec3::Zero();
+            Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+            int n = 0;
+            for (int dx = -1; dx <= 1; ++dx)
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dz = -1; dz <= 1; ++dz) {
+                        auto it = cells.find(pack(c + Eigen::Vector3i(dx, dy, dz)));
+                        if (it == cells.end()) continue;
+                        for (int j : it->second) {
+                            const Vec3 d = info[j].medial - vi.medial;
+                            if (d.squaredNorm() > r2) continue;
+                            sum += d;
+                            outer += d * d.transpose();
+                            ++n;
+                        }
+                    }
+            if (n < 6) {
+                vi.sheet = vi.normal;
+                continue;
+            }
+            const Vec3 mean = sum / n;
+            const Eigen::Matrix3d cov = outer / n - mean * mean.transpose();
+            Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+            vi.sheet = eig.eigenvectors().col(0);  // smallest eigenvalue first
+        }
+    });
+}
+
+void addPart(PartMeasure& into, const PartMeasure& p, bool first) {
+    into.area += p.area;
+    into.volume += p.volume;
+    into.thinArea += p.thinArea;
+    into.thickArea += p.thickArea;
+    into.thinVolume += p.thinVolume;
+    into.thickAreaCore += p.thickAreaCore;
+    into.leafArea += p.leafArea;
+    into.leafAreaMedial += p.leafAreaMedial;
+    into.leafAreaSteiner += p.leafAreaSteiner;
+    into.triangles += p.triangles;
+    into.thinTriangles += p.thinTriangles;
+    accumulateBounds(into, p.boundsMin, first);
+    accumulateBounds(into, p.boundsMax, false);
+}
+
+// Per component sums over triangles, in triangle order (deterministic).
+// `vertexInfo` empty: no thin/thick split.
+AreaMeasure measureTriangles(const TriangleMesh& mesh, const std::vector<VertexInfo>& vertexInfo,
+                             double eps, LeafAreaMethod leafMethod) {
+    AreaMeasure out;
+    std::vector<int> label;
+    const int count = meshComponents(mesh, label);
+    std::vector<PartMeasure> parts(count);
+    std::vector<bool> seen(count, false);
+    std::vector<Vec3> origin(count);  // a local origin per component, against cancellation
+    {
+        std::vector<bool> set(count, false);
+        for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+            const int c = label[t];
+            if (!set[c]) origin[c] = mesh.vertices[mesh.triangles[t][0]];
+            set[c] = true;
+        }
+    }
+    const bool split = !vertexInfo.empty();
+    const std::vector<double> core = split ? thickCurvatureTerms(mesh, eps) : std::vector<double>();
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+        const auto& tri = mesh.triangles[t];
+        const int c = label[t];
+        PartMeasure& p = parts[c];
+        const Vec3 v[3] = {mesh.vertices[tri[0]], mesh.vertices[tri[1]], mesh.vertices[tri[2]]};
+        const Vec3 av = 0.5 * (v[1] - v[0]).cross(v[2] - v[0]);
+        const double a = av.norm();
+        const Vec3 o = origin[c];
+        p.area += a;
+        p.volume += (v[0] - o).dot((v[1] - o).cross(v[2] - o)) / 6.0;
+        ++p.triangles;
+        for (int k = 0; k < 3; ++k) accumulateBounds(p, v[k], !seen[c] && k == 0);
+        seen[c] = true;
+        if (!split) continue;
+        const VertexInfo* vi[3] = {&vertexInfo[tri[0]], &vertexInfo[tri[1]], &vertexInfo[tri[2]]};
+        if (vi[0]->thick || vi[1]->thick || vi[2]->thick || a <= 0) {
+            p.thickAreaCore += a + core[t];
+            continue;
+        }
+        const Vec3 m[3] = {vi[0]->medial, vi[1]->medial, vi[2]->medial};
+        const Vec3 am = 0.5 * (m[1] - m[0]).cross(m[2] - m[0]);
+        // project the moved triangle onto the sheet's tangent plane (normal
+        // oriented to the triangle's side): the rim's images, a band across
+        // the sheet's noisy thickness, then add nothing
+        Vec3 ns = Vec3::Zero();
+        for (int k = 0; k < 3; ++k) ns += vi[k]->sheet.dot(av) >= 0 ? vi[k]->sheet : Vec3(-vi[k]->sheet);
+        ns = ns.norm() > 0 ? Vec3(ns.normalized()) : Vec3(av / a);
+        p.thinArea += a;
+        p.leafAreaMedial += 0.5 * am.dot(ns);
+        p.thinVolume += prismVolume(v, m);
+        ++p.thinTriangles;
+    }
+    for (PartMeasure& p : parts) {
+        if (split) {
+            p.thickArea = p.area - p.thinArea;
+            p.leafAreaSteiner = eps > 0 ? p.thinVolume / eps - 0.5 * p.thinArea : 0.0;
+            p.leafArea = leafMethod == LeafAreaMethod::Medial ? p.leafAreaMedial : p.leafAreaSteiner;
+        } else {
+            p.thickArea = p.area;
+        }
+    }
+    // largest area first; ties by first triangle (the label order)
+    std::vector<int> order(count);
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](int a, int b) { return parts[a].area > parts[b].area; });
+    for (int i = 0; i < count; ++i) {
+        out.components.push_back(parts[order[i]]);
+        addPart(out.total, parts[order[i]], i == 0);
+    }
+    out.eps = eps;
+    out.hasThickness = split;
+    return out;
+}
+
+
+}  // namespace
+
+double meshVolume(const TriangleMesh& mesh) {
+    if (mesh.vertices.empty()) return 0;
+    const Vec3 o = mesh.vertices[0];
+    double sum = 0;
+    for (const auto& t : mesh.triangles)
+        sum += (mesh.vertices[t[0]] - o).dot((mesh.vertices[t[1]] - o).cross(mesh.vertices[t[2]] - o));
+    return sum / 6.0;
+}
+
+int meshComponents(const TriangleMesh& mesh, std::vector<int>& label) {
+    std::vector<int> parent(mesh.vertices.size());
+    std::iota(parent.begin(), parent.end(), 0);
+    for (const auto& t : mesh.triangles) {
+        const int r0 = findRoot(parent, t[0]);
+        for (int k = 1; k < 3; ++k) {
+            const int r = findRoot(parent, t[k]);
+            if (r != r0) parent[r] = r0;
+        }
+    }
+    std::vector<int> id(mesh.vertices.size(), -1);
+    label.assign(mesh.triangles.size(), -1);
+    int count = 0;
+    for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+        const int r = findRoot(parent, mesh.triangles[i][0]);
+        if (id[r] < 0) id[r] = count++;
+        label[i] = id[r];
+    }
+    return count;
+}
+
+AreaMeasure measureMesh(const TriangleMesh& mesh) {
+    if (mesh.triangles.empty()) throw InputError("the mesh has no triangles");
+    const auto start = std::chrono::steady_clock::now();
+    AreaMeasure m = measureTriangles(mesh, {}, 0.0, LeafAreaMethod::Medial);
+    m.scale = 1.0;
+    m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return m;
+}
+
+AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settings,
+                          openvdb::util::NullInterrupter* interrupter) {
+    const auto start = std::chrono::steady_clock::now();
+    if (!volume.grid) throw InputError("volume has no \"sdf\" grid");
+    if (!(settings.thickDepth > 0) || !std::isfinite(settings.thickDepth))
+        throw ValueError("thickDepth must be positive");
+    const double eps = volume.info.eps;
+    if (!(eps > 0) || !std::isfinite(eps))
+        throw InputError("the volume's eps is " + std::to_string(eps) +
+                         ": leaf area needs the eps-model of eq. (1) with eps > 0");
+    if (!(volume.info.scale > 0) || !std::isfinite(volume.info.scale))
+        throw InputError("volume metadata has an invalid scale");
+    const openvdb::FloatGrid& grid = *volume.grid;
+    if (!grid.hasUniformVoxels()) throw InputError("the volume's voxels are not cubic");
+    const double dx = grid.voxelSize()[0];
+
+    MeshSettings ms;
+    ms.iso = 0.0;
+    ms.adaptivity = settings.adaptivity;
+    ms.normalized = true;
+    const TriangleMesh mesh = extractMesh(volume, ms);  // normalized units
+
+    // Area-weighted normals, the fallback where the grid's gradient vanishes.
+    std::vector<Vec3> meshNormal(mesh.vertices.size(), Vec3::Zero());
+    for (const auto& t : mesh.triangles) {
+        const Vec3 n = (mesh.vertices[t[1]] - mesh.vertices[t[0]])
+                           .cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
+        for (int k = 0; k < 3; ++k) meshNormal[t[k]] += n;
+    }
+
+    // Per vertex: outward normal from the grid, the march inward, the move onto the sheet.
+    const double depthLimit = -(1.0 + settings.thickDepth) * eps;
+    const double step = 0.5 * dx;
+    const int steps = int(std::ceil(((1.0 + settings.thickDepth) * eps + 2 * dx) / step));
+    std::vector<VertexInfo> info(mesh.vertices.size());
+    const openvdb::math::Transform& xform = grid.transform();
+    std::atomic<bool> cancelled{false};
+    if (interrupter) interrupter->start("Classifying thin and thick surface");
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.vertices.size(), 4096),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+        if (cancelled || (interrupter && interrupter->wasInterrupted(
+                              int(100.0 * range.begin() / std::max<std::size_t>(1, mesh.vertices.size()))))) {
+            cancelled = true;
+            return;
+        }
+        auto acc = grid.getConstAccessor();
+        auto sampleIndex = [&](const openvdb::Vec3d& ijk) {
+            return double(openvdb::tools::BoxSampler::sample(acc, ijk));
+        };
+        // At the vertex itself: triquadratic, whose error on the tight
+        // (radius eps) rims of a slab is O(dx^3) instead of trilinear's
+        // O(dx^2 / eps), which biased the moved rim by ~0.05 voxel.
+        auto sampleFine = [&](const openvdb::Vec3d& ijk) {
+            return double(openvdb::tools::QuadraticSampler::sample(acc, ijk));
+        };
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+            const Vec3& x = mesh.vertices[i];
+            const openvdb::Vec3d p = xform.worldToIndex(openvdb::Vec3d(x[0], x[1], x[2]));
+            Vec3 g;
+            for (int k = 0; k < 3; ++k) {
+                openvdb::Vec3d a = p, b = p;
+                a[k] += 0.5;
+                b[k] -= 0.5;
+                g[k] = (sampleFine(a) - sampleFine(b)) / dx;
+            }
+            const double f0 = sampleFine(p);
+            Vec3 n;
+            if (g.norm() > 0.2) {
+                n = g.normalized();
+            } else {
+                n = meshNormal[i].norm() > 0 ? meshNormal[i].normalized() : Vec3(0, 0, 1);
+            }
+            double fmin = f0;
+            for (int j = 1; j <= steps && fmin >= depthLimit; ++j) {
+                const Vec3 q = x - (j * step) * n;
+                fmin = std::min(fmin, sampleIndex(xform.worldToIndex(openvdb::Vec3d(q[0], q[1], q[2]))));
+            }
+            info[i].thick = fmin < depthLimit;
+            info[i].normal = n;
+            // f = dist - eps: the sheet point nearest x lies eps + f(x) below it.
+            info[i].medial = x - (eps + f0) * n;
+        }
+    });
+    if (interrupter) interrupter->end();
+    if (cancelled) throw Interrupted();
+
+    sheetNormals(info, eps);
+    AreaMeasure m = measureTriangles(mesh, info, eps, settings.leafMethod);
+    m.scale = volume.info.scale;
+    if (settings.keepMesh) {
+        m.thin.resize(mesh.triangles.size());
+        for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+            const auto& tri = mesh.triangles[t];
+            m.thin[t] = !(info[tri[0]].thick || info[tri[1]].thick || info[tri[2]].thick);
+        }
+        m.medial.resize(mesh.vertices.size());
+        for (std::size_t i = 0; i < info.size(); ++i) m.medial[i] = info[i].medial;
+        m.mesh = mesh;
+    }
+
+    if (settings.method == MeasureMethod::LevelSet) {
+        openvdb::tools::LevelSetMeasure<openvdb::FloatGrid, openvdb::util::NullInterrupter>
+            lsm(grid, interrupter);
+        const double area = lsm.area(true), vol = lsm.volume(true);
+        if (interrupter && interrupter->wasInterrupted()) throw Interrupted();
+        // thin quantities stay the mesh's; the thick area takes the difference
+        m.total.area = area;
+        m.total.volume = vol;
+        m.total.thickArea = area - m.total.thinArea;
+    }
+    m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return m;
+}
+
+}  // namespace cloudsdf

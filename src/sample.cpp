@@ -1,0 +1,374 @@
+#include "cloudsdf/sample.h"
+
+#include "cloudsdf/atomic_file.h"
+#include "cloudsdf/error.h"
+#include "cloudsdf/io.h"
+#include "cloudsdf/npz.h"
+
+#include <openvdb/tools/Interpolation.h>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+namespace fs = std::filesystem;
+
+namespace cloudsdf {
+
+namespace {
+
+// --- deterministic random streams -------------------------------------------
+
+std::uint64_t mix(std::uint64_t z) {  // splitmix64's finalizer
+    z += 0x9e3779b97f4a7c15ull;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+enum Stream : std::uint64_t { kTrainingStream = 1, kSurfaceStream = 2 };
+
+std::uint64_t streamSeed(std::uint64_t seed, Stream stream, int rotation, std::size_t chunk) {
+    std::uint64_t h = mix(seed);
+    h = mix(h ^ mix(static_cast<std::uint64_t>(stream)));
+    h = mix(h ^ mix(static_cast<std::uint64_t>(rotation) + 0x100));
+    return mix(h ^ mix(static_cast<std::uint64_t>(chunk) + 0x10000));
+}
+
+/// mt19937_64 with fixed transforms (std::*_distribution are
+/// implementation-defined).
+class Rng {
+public:
+    explicit Rng(std::uint64_t seed) : engine_(seed) {}
+    /// [0, 1)
+    double uniform() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }
+    /// Two independent standard normals (Box-Muller).
+    void normal2(double& a, double& b) {
+        const double u1 = 1.0 - uniform();  // (0, 1]
+        const double u2 = uniform();
+        const double r = std::sqrt(-2.0 * std::log(u1));
+        const double t = 2.0 * M_PI * u2;
+        a = r * std::cos(t);
+        b = r * std::sin(t);
+    }
+
+private:
+    std::mt19937_64 engine_;
+};
+
+void checkCopy(int rotation, int rotations) {
+    if (rotations < 1) throw ValueError("rotations must be at least 1");
+    if (rotation < 0 || rotation >= rotations)
+        throw ValueError("rotation copy " + std::to_string(rotation) + " outside 0.." +
+                         std::to_string(rotations - 1));
+}
+
+void checkCount(std::uint64_t count, const char* what) {
+    if (count == 0) throw ValueError(std::string(what) + " must be at least 1");
+    if (count > kMaxSampleCount)
+        throw ValueError(std::string(what) + " " + std::to_string(count) +
+                         " is absurdly large (at most " + std::to_string(kMaxSampleCount) + ")");
+}
+
+TriangleMesh zeroLevelMesh(const SdfVolume& volume) {
+    MeshSettings settings;
+    settings.normalized = true;
+    return extractMesh(volume, settings);  // InputError when there is no zero level set
+}
+
+using Sampler = openvdb::tools::GridSampler<openvdb::FloatGrid::ConstAccessor,
+                                            openvdb::tools::BoxSampler>;
+
+}  // namespace
+
+// --- settings -----------------------------------------------------------------
+
+std::uint64_t SampleSettings::nearCount() const {
+    return static_cast<std::uint64_t>(std::llround(static_cast<double>(count) * nearFraction));
+}
+
+void SampleSettings::validate() const {
+    checkCount(count, "sample count");
+    if (!(nearFraction >= 0.0 && nearFraction <= 1.0))
+        throw ValueError("near-surface fraction must lie in [0, 1]");
+    if (!(variance >= 0.0 && std::isfinite(variance)) || !(variance2 >= 0.0 && std::isfinite(variance2)))
+        throw ValueError("variances must be finite and >= 0");
+    checkCount(surfaceCount, "surface sample count");
+}
+
+Eigen::Matrix3d copyRotation(int index, int count) {
+    checkCopy(index, count);
+    const double a = 2.0 * M_PI * index / count;
+    const double c = index == 0 ? 1.0 : std::cos(a), s = index == 0 ? 0.0 : std::sin(a);
+    Eigen::Matrix3d r;
+    r << c, -s, 0, s, c, 0, 0, 0, 1;
+    return r;
+}
+
+// --- the sampler ----------------------------------------------------------------
+
+struct SdfSampler::Impl {
+    const SdfVolume* volume = nullptr;
+    TriangleMesh mesh;
+    std::vector<double> cdf;  // inclusive prefix sums of triangle areas
+    double area = 0;
+
+    void buildTable() {
+        cdf.resize(mesh.triangles.size());
+        double sum = 0;
+        for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+            const auto& t = mesh.triangles[i];
+            const Vec3& a = mesh.vertices[t[0]];
+            sum += 0.5 * (mesh.vertices[t[1]] - a).cross(mesh.vertices[t[2]] - a).norm();
+            cdf[i] = sum;
+        }
+        area = sum;
+        if (!(area > 0)) throw InputError("the zero level set has no area");
+    }
+
+    /// A point uniformly by area on the mesh.
+    Vec3 surfacePoint(Rng& rng) const {
+        const double target = rng.uniform() * area;
+        auto it = std::upper_bound(cdf.begin(), cdf.end(), target);
+        const std::size_t i = std::min<std::size_t>(it - cdf.begin(), cdf.size() - 1);
+        const auto& t = mesh.triangles[i];
+        const double r1 = std::sqrt(rng.uniform()), r2 = rng.uniform();
+        return (1.0 - r1) * mesh.vertices[t[0]] + r1 * (1.0 - r2) * mesh.vertices[t[1]] +
+               r1 * r2 * mesh.vertices[t[2]];
+    }
+};
+
+namespace {
+void checkVolume(const SdfVolume& volume) {
+    if (!volume.grid) throw InputError("the volume has no \"sdf\" grid");
+}
+}  // namespace
+
+SdfSampler::SdfSampler(const SdfVolume& volume, openvdb::util::NullInterrupter* interrupter)
+    : impl_(std::make_unique<Impl>()) {
+    checkVolume(volume);
+    impl_->volume = &volume;
+    if (interrupter) interrupter->start("Extracting the zero level set");
+    impl_->mesh = zeroLevelMesh(volume);
+    if (interrupter) {
+        interrupter->end();
+        if (interrupter->wasInterrupted()) throw Interrupted();
+    }
+    impl_->buildTable();
+}
+
+SdfSampler::SdfSampler(const SdfVolume& volume, TriangleMesh surface)
+    : impl_(std::make_unique<Impl>()) {
+    checkVolume(volume);
+    impl_->volume = &volume;
+    impl_->mesh = std::move(surface);
+    if (impl_->mesh.triangles.empty()) throw InputError("the zero-level mesh has no triangles");
+    impl_->buildTable();
+}
+
+SdfSampler::~SdfSampler() = default;
+SdfSampler::SdfSampler(SdfSampler&&) noexcept = default;
+
+const SdfVolume& SdfSampler::volume() const { return *impl_->volume; }
+const TriangleMesh& SdfSampler::surface() const { return impl_->mesh; }
+double SdfSampler::surfaceArea() const { return impl_->area; }
+
+double SdfSampler::value(const Vec3& x) const {
+    const openvdb::FloatGrid& grid = *impl_->volume->grid;
+    const openvdb::FloatGrid::ConstAccessor accessor = grid.getConstAccessor();
+    Sampler sampler(accessor, grid.transform());  // keeps a reference to the accessor
+    return sampler.wsSample(openvdb::Vec3d(x.x(), x.y(), x.z()));
+}
+
+SdfSamples SdfSampler::sample(const SampleSettings& settings, int rotation, int rotations,
+                              openvdb::util::NullInterrupter* interrupter) const {
+    settings.validate();
+    const Eigen::Matrix3d R = copyRotation(rotation, rotations);
+    const Eigen::Matrix3d Rinv = R.transpose();
+    const std::uint64_t n = settings.count, near = settings.nearCount();
+    const double s1 = std::sqrt(settings.variance), s2 = std::sqrt(settings.variance2);
+    const std::size_t chunks = static_cast<std::size_t>((n + kSampleChunk - 1) / kSampleChunk);
+    static_assert(kSampleChunk % 2 == 0, "a chunk must hold whole near-surface pairs");
+
+    std::vector<SdfSamples> parts(chunks);
+    std::atomic<bool> cancelled{false};
+    std::atomic<std::size_t> finished{0};
+    const openvdb::FloatGrid& grid = *impl_->volume->grid;
+    if (interrupter) interrupter->start("Sampling");
+
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+        const openvdb::FloatGrid::ConstAccessor accessor = grid.getConstAccessor();
+        Sampler sampler(accessor, grid.transform());  // keeps a reference to the accessor
+        for (std::size_t c = range.begin(); c != range.end(); ++c) {
+            if (cancelled) return;
+            if (interrupter &&
+                interrupter->wasInterrupted(static_cast<int>(100 * finished / chunks))) {
+                cancelled = true;
+                return;
+            }
+            Rng rng(streamSeed(settings.seed, kTrainingStream, rotation, c));
+            SdfSamples& out = parts[c];
+            const std::uint64_t begin = std::uint64_t(c) * kSampleChunk;
+            const std::uint64_t end = std::min<std::uint64_t>(n, begin + kSampleChunk);
+            out.pos.reserve(4 * (end - begin));
+            out.neg.reserve(4 * (end - begin));
+            // (Looking values up in leaf order instead was measured: no faster.)
+            auto emit = [&](const Vec3& x) {
+                const Vec3 q = Rinv * x;
+                const float v = sampler.wsSample(openvdb::Vec3d(q.x(), q.y(), q.z()));
+                std::vector<float>& side = v > 0.0f ? out.pos : out.neg;
+                side.insert(side.end(), {float(x.x()), float(x.y()), float(x.z()), v});
+            };
+            std::uint64_t k = begin;
+            for (; k < std::min(end, near); k += 2) {
+                const Vec3 p = R * impl_->surfacePoint(rng);
+                double g[6];
+                rng.normal2(g[0], g[1]);
+                rng.normal2(g[2], g[3]);
+                rng.normal2(g[4], g[5]);
+                emit(p + s1 * Vec3(g[0], g[1], g[2]));
+                if (k + 1 < near) emit(p + s2 * Vec3(g[3], g[4], g[5]));
+            }
+            for (k = std::max(begin, near); k < end; ++k) {
+                const double x = rng.uniform(), y = rng.uniform(), z = rng.uniform();
+                emit(Vec3(2 * x - 1, 2 * y - 1, 2 * z - 1));
+            }
+            ++finished;
+        }
+    });
+    if (interrupter) interrupter->end();
+    if (cancelled) throw Interrupted();
+
+    SdfSamples all;
+    std::size_t npos = 0, nneg = 0;
+    for (const auto& p : parts) npos += p.pos.size(), nneg += p.neg.size();
+    all.pos.reserve(npos);
+    all.neg.reserve(nneg);
+    for (auto& p : parts) {
+        all.pos.insert(all.pos.end(), p.pos.begin(), p.pos.end());
+        all.neg.insert(all.neg.end(), p.neg.begin(), p.neg.end());
+        std::vector<float>().swap(p.pos);
+        std::vector<float>().swap(p.neg);
+    }
+    return all;
+}
+
+PointCloud SdfSampler::surfacePoints(std::uint64_t count, std::uint64_t seed, int rotation,
+                                     int rotations) const {
+    checkCount(count, "surface sample count");
+    const Eigen::Matrix3d R = copyRotation(rotation, rotations);
+    PointCloud points(count);
+    const std::size_t chunks = static_cast<std::size_t>((count + kSampleChunk - 1) / kSampleChunk);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+        for (std::size_t c = range.begin(); c != range.end(); ++c) {
+            Rng rng(streamSeed(seed, kSurfaceStream, rotation, c));
+            const std::uint64_t begin = std::uint64_t(c) * kSampleChunk;
+            const std::uint64_t end = std::min<std::uint64_t>(count, begin + kSampleChunk);
+            for (std::uint64_t k = begin; k < end; ++k) points[k] = R * impl_->surfacePoint(rng);
+        }
+    });
+    return points;
+}
+
+// --- files ------------------------------------------------------------------------
+
+void writeSdfSamples(const std::string& path, const SdfSamples& samples) {
+    writeNpz(path, {NpyArray::of("pos", samples.pos, {samples.posCount(), 4}),
+                    NpyArray::of("neg", samples.neg, {samples.negCount(), 4})});
+}
+
+void writeNormalization(const std::string& path, const VolumeInfo& info, int rotation,
+                        int rotations) {
+    const Eigen::Matrix3d R = copyRotation(rotation, rotations);
+    const std::vector<double> offset{info.offset.x(), info.offset.y(), info.offset.z()};
+    const std::vector<double> scale{info.scale};
+    std::vector<double> r;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) r.push_back(R(i, j));
+    std::vector<NpyArray> arrays{NpyArray::of("offset", offset), NpyArray::of("scale", scale)};
+    if (rotation != 0) arrays.push_back(NpyArray::of("rotation", r, {3, 3}));
+    writeNpz(path, arrays);
+}
+
+std::string rotatedPath(const std::string& path, int rotation, int rotations) {
+    checkCopy(rotation, rotations);
+    if (rotations == 1) return path;
+    int digits = 2;
+    for (int m = rotations - 1; m >= 100; m /= 10) ++digits;
+    std::string nn = std::to_string(rotation);
+    nn.insert(0, std::max<int>(0, digits - int(nn.size())), '0');
+    const fs::path p(path);
+    return (p.parent_path() / (p.stem().string() + "_rot" + nn + p.extension().string())).string();
+}
+
+std::vector<SampleFiles> copyFiles(const SampleFiles& base, int rotations) {
+    checkCopy(0, rotations);
+    std::vector<SampleFiles> files;
+    auto name = [&](const std::string& p, int j) {
+        return p.empty() ? std::string() : rotatedPath(p, j, rotations);
+    };
+    for (int j = 0; j < rotations; ++j)
+        files.push_back({name(base.samples, j), name(base.normalization, j), name(base.surface, j)});
+    return files;
+}
+
+std::vector<CopyCounts> writeSampleFiles(const SdfSampler& sampler, const SampleSettings& settings,
+                      const SampleFiles& base, int rotations,
+                      openvdb::util::NullInterrupter* interrupter) {
+    settings.validate();
+    if (rotations < 1 || rotations > 1000) throw ValueError("rotations must lie in 1..1000");
+    const std::vector<SampleFiles> files = copyFiles(base, rotations);
+
+    // Every target's directory is checked before any work is done.
+    struct Pending {
+        std::unique_ptr<AtomicFile> file;
+        int copy;
+        int kind;  // 0 samples, 1 normalization, 2 surface
+    };
+    std::vector<Pending> pending;
+    for (int j = 0; j < rotations; ++j) {
+        const std::string* paths[3] = {&files[j].samples, &files[j].normalization, &files[j].surface};
+        for (int kind = 0; kind < 3; ++kind)
+            if (!paths[kind]->empty())
+                pending.push_back({std::make_unique<AtomicFile>(*paths[kind]), j, kind});
+    }
+    const VolumeInfo& info = sampler.volume().info;
+    std::vector<CopyCounts> counts(rotations);
+    for (Pending& p : pending) {
+        const std::string& tmp = p.file->tempPath();
+        switch (p.kind) {
+        case 0: {
+            const SdfSamples samples = sampler.sample(settings, p.copy, rotations, interrupter);
+            counts[p.copy] = {samples.posCount(), samples.negCount()};
+            writeSdfSamples(tmp, samples);
+            break;
+        }
+        case 1: writeNormalization(tmp, info, p.copy, rotations); break;
+        case 2:
+            writeCloudPly(tmp, sampler.surfacePoints(settings.surfaceCount, settings.seed, p.copy,
+                                                     rotations));
+            break;
+        }
+    }
+    std::vector<std::string> committed;
+    try {
+        for (Pending& p : pending) {
+            p.file->commit();
+            committed.push_back(p.file->targetPath());
+        }
+    } catch (...) {
+        std::error_code ec;
+        for (const std::string& c : committed) fs::remove(c, ec);
+        throw;
+    }
+    return counts;
+}
+
+}  // namespace cloudsdf

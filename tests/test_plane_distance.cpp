@@ -1,0 +1,106 @@
+// PlaneDistance: the local-plane dist(x) that removes eq. (3)'s sparse-
+// sampling overestimate, against planes and spheres with known distances.
+#include "support.h"
+
+#include <cloudsdf/error.h>
+#include <cloudsdf/plane_distance.h>
+
+#include <cmath>
+#include <random>
+
+using namespace cloudsdf;
+
+namespace {
+PointCloud jitteredGrid(int n, double spacing, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> j(-0.3, 0.3);
+    PointCloud p;
+    for (int i = 0; i < n; ++i)
+        for (int k = 0; k < n; ++k)
+            p.emplace_back((i + j(rng)) * spacing, (k + j(rng)) * spacing, 0.0);
+    return p;
+}
+PointCloud sphere(int count, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g;
+    PointCloud p;
+    for (int i = 0; i < count; ++i) p.push_back(Vec3(g(rng), g(rng), g(rng)).normalized());
+    return p;
+}
+}  // namespace
+
+TEST(PlaneDistance, FlatSheetIsExactNearTheSurface) {
+    const double s = 0.05;
+    const PointCloud p = jitteredGrid(40, s, 1);
+    const PlaneDistance d(p);
+    std::mt19937_64 rng(2);
+    std::uniform_real_distribution<double> u(0.5, 1.5);
+    for (int i = 0; i < 1000; ++i) {
+        const double height = (i % 4) * 0.01;  // 0 .. 0.03, below the blend start
+        const Vec3 x(u(rng), u(rng), height);
+        ASSERT_NEAR(d(x), height, 1e-9) << x.transpose();
+        ASSERT_LE(d(x), d.pointDistance(x) + 1e-15);
+    }
+    // far away: eq. (3)
+    const Vec3 far(1.0, 1.0, 0.5);
+    EXPECT_DOUBLE_EQ(d(far), d.pointDistance(far));
+    // beyond the sheet's edge it may undercut eq. (3) by at most cover * h
+    const Vec3 beyond(-0.12, 1.0, 0.0);
+    EXPECT_GE(d(beyond), d.pointDistance(beyond) - d.settings().cover * 1.3 * s);
+}
+
+TEST(PlaneDistance, SphereErrorFarBelowPointDistance) {
+    const PointCloud p = sphere(2000, 5);  // ~160 points per unit area
+    const PlaneDistance d(p);
+    double plane = 0, point = 0;
+    const PointCloud q = sphere(5000, 9);
+    for (const Vec3& x : q) {
+        plane += d(x);
+        point += d.pointDistance(x);
+    }
+    plane /= q.size();
+    point /= q.size();
+    // eq. (3): ~0.5 / sqrt(density) = 0.04; planes: a small fraction of it
+    EXPECT_GT(point, 0.03);
+    EXPECT_LT(plane, 0.25 * point);
+    // normals are radial
+    for (std::size_t i = 0; i < p.size(); i += 50) EXPECT_GT(std::abs(d.normals()[i].dot(p[i])), 0.98);
+    // the local spacing is about 1 / sqrt(density)
+    const double h = 1.0 / std::sqrt(2000 / (4 * M_PI));
+    double mean = 0;
+    for (double v : d.spacing()) mean += v;
+    EXPECT_NEAR(mean / d.spacing().size(), h, 0.25 * h);
+}
+
+TEST(PlaneDistance, ThinPartsDoNotCancel) {
+    // Two parallel sheets 0.04 apart, sampled at spacing 0.05: a point
+    // midway is 0.02 from each, never ~0.
+    PointCloud p = jitteredGrid(30, 0.05, 3);
+    const PointCloud top = jitteredGrid(30, 0.05, 4);
+    for (Vec3 x : top) p.push_back(x + Vec3(0, 0, 0.04));
+    const PlaneDistance d(p);
+    const double mid = d(Vec3(0.7, 0.7, 0.02));
+    EXPECT_GT(mid, 0.015);
+}
+
+TEST(PlaneDistance, ModesAndBadInput) {
+    EXPECT_EQ(parseDistanceMode("point"), DistanceMode::Point);
+    EXPECT_EQ(parseDistanceMode("plane"), DistanceMode::Plane);
+    EXPECT_THROW(parseDistanceMode("planar"), ValueError);
+    EXPECT_STREQ(distanceModeName(DistanceMode::Plane), "plane");
+    EXPECT_THROW(PlaneDistance(PointCloud{}), InputError);
+    PlaneDistanceSettings bad;
+    bad.normalNeighbors = 2;
+    EXPECT_THROW(PlaneDistance(sphere(10, 1), bad), ValueError);
+    bad = {};
+    bad.blendEnd = bad.blendStart;
+    EXPECT_THROW(PlaneDistance(sphere(10, 1), bad), ValueError);
+    // a handful of points still answers, never above eq. (3)
+    const PlaneDistance few(sphere(3, 1));
+    EXPECT_LE(few(Vec3(0.1, 0.2, 0.3)), few.pointDistance(Vec3(0.1, 0.2, 0.3)) + 1e-15);
+    const SurfaceDistance point(sphere(100, 2), DistanceMode::Point);
+    const SurfaceDistance plane(sphere(100, 2), DistanceMode::Plane);
+    const Vec3 x(0, 0, 1.0);
+    EXPECT_LE(plane(x), point(x));
+    EXPECT_EQ(point.points().size(), 100u);
+}

@@ -1,0 +1,284 @@
+// preprocess: DeepSDF's data tree from a split of clouds, with resume,
+// failures listed, deterministic sharding. Mostly through the real CLI.
+#include "support.h"
+
+#include <cloudsdf/error.h>
+#include <cloudsdf/io.h>
+#include <cloudsdf/preprocess.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+#include <sstream>
+#include <algorithm>
+
+using namespace cloudsdf;
+using namespace cloudsdf::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// An ellipsoid's surface (a Fibonacci spiral, scaled), centred at c.
+PointCloud ellipsoid(int n, const Vec3& c, const Vec3& radii) {
+    PointCloud pts;
+    const double golden = M_PI * (3.0 - std::sqrt(5.0));
+    for (int i = 0; i < n; ++i) {
+        const double z = 1.0 - 2.0 * (i + 0.5) / n, rho = std::sqrt(1.0 - z * z);
+        pts.push_back(c + Vec3(rho * std::cos(golden * i), rho * std::sin(golden * i), z).cwiseProduct(radii));
+    }
+    return pts;
+}
+
+void writeXyz(const std::string& path, const PointCloud& pts) {
+    std::string text = "# x y z\n";
+    char line[128];
+    for (const Vec3& p : pts) {
+        std::snprintf(line, sizeof line, "%.9g %.9g %.9g\n", p.x(), p.y(), p.z());
+        text += line;
+    }
+    writeText(path, text);
+}
+
+/// scans/plants/{a.ply, b.xyz, c/scan.ply, bad.ply}, scans/d.xyz; "missing" has no file.
+struct Source {
+    ScratchDir dir;
+    std::string root = dir.file("scans");
+    Source() {
+        fs::create_directories(root + "/plants/c");
+        writeCloudPly(root + "/plants/a.ply", ellipsoid(8000, Vec3(5, 5, 5), Vec3(2, 2, 2)));
+        writeXyz(root + "/plants/b.xyz", ellipsoid(8000, Vec3(0, 0, 0), Vec3(1, 0.6, 0.4)));
+        writeCloudPly(root + "/plants/c/scan.ply", ellipsoid(8000, Vec3(0, 1, 0), Vec3(0.5, 1, 1)));
+        writeXyz(root + "/d.xyz", ellipsoid(8000, Vec3(-3, 0, 1), Vec3(1, 1, 2)));
+        // a corrupt cloud: the header promises 1000 vertices, the body holds two lines
+        writeText(root + "/plants/bad.ply",
+                  "ply\nformat ascii 1.0\nelement vertex 1000\nproperty float x\nproperty float y\n"
+                  "property float z\nend_header\n1 2 3\n4 5\n");
+    }
+    std::string split(const std::string& name, const std::string& json) const {
+        const std::string path = dir.file(name);
+        writeText(path, json);
+        return path;
+    }
+};
+
+const char* kSmall = " --resolution 32 --views 12 --count 4000 --surface-count 200";
+
+std::vector<std::string> treeFiles(const std::string& root) {
+    std::vector<std::string> files;
+    if (!fs::exists(root)) return files;
+    for (const auto& e : fs::recursive_directory_iterator(root))
+        if (e.is_regular_file()) files.push_back(fs::relative(e.path(), root).string());
+    std::sort(files.begin(), files.end());
+    return files;
+}
+
+nlohmann::json python(const std::string& script, const std::string& args) {
+    RunResult r = runPython(script, args);
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    return nlohmann::json::parse(r.out.empty() ? "{}" : r.out);
+}
+
+}  // namespace
+
+// --- the whole run ------------------------------------------------------------------
+
+TEST(PreprocessCli, WritesTheTreeListsFailuresAndResumes) {
+    Source src;
+    const std::string split = src.split(
+        "split.json",
+        R"({"test": {"plants": ["a", "b", "c", "bad", "missing"], "other": ["d"]}})");
+    const std::string data = src.dir.file("data");
+    const std::string args = "preprocess --source " + src.root + " --split " + split +
+                             " --data-dir " + data + " --jobs 2" + kSmall;
+    RunResult r = runCli(args);
+    EXPECT_EQ(r.exitCode, 1) << r.out << r.err;
+    // one line per failed shape, with its reason, and a list at the end
+    EXPECT_NE(r.err.find("error: test/plants/bad: "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("bad.ply"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("error: test/plants/missing: no cloud found"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("2 of 6 shapes failed"), std::string::npos) << r.err;
+    EXPECT_NE(r.out.find("4 done, 0 skipped, 2 failed"), std::string::npos) << r.out;
+
+    std::vector<std::string> expected;
+    for (const char* s : {"other/d", "plants/a", "plants/b", "plants/c"}) {
+        expected.push_back(std::string("NormalizationParameters/test/") + s + ".npz");
+        expected.push_back(std::string("SdfSamples/test/") + s + ".npz");
+        expected.push_back(std::string("SurfaceSamples/test/") + s + ".ply");
+    }
+    std::sort(expected.begin(), expected.end());
+    EXPECT_EQ(treeFiles(data), expected);  // nothing for the failures, no temporaries
+
+    // DeepSDF reads them with np.load
+    const auto s = python("samples_summary.py", data + "/SdfSamples/test/plants/a.npz");
+    EXPECT_EQ(s["keys"], nlohmann::json({"neg", "pos"}));
+    EXPECT_EQ(s["pos"]["dtype"], "float32");
+    EXPECT_EQ(s["count"], 4000);
+    EXPECT_TRUE(s["pos_all_positive"].get<bool>());
+    EXPECT_TRUE(s["neg_all_nonpositive"].get<bool>());
+    const auto n = python("normalization_summary.py", data + "/NormalizationParameters/test/plants/a.npz");
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(n["offset"]["values"][i].get<double>(), -5.0, 0.05);
+    EXPECT_NEAR(n["scale"]["values"][0].get<double>(), 0.5, 0.02);  // radius 2 -> unit sphere
+    EXPECT_EQ(readCloud(data + "/SurfaceSamples/test/plants/a.ply").size(), 200u);
+
+    // a second run does no work: every finished shape is skipped, files untouched
+    const auto before = fs::last_write_time(data + "/SdfSamples/test/plants/a.npz");
+    RunResult again = runCli(args);
+    EXPECT_EQ(again.exitCode, 1);
+    EXPECT_NE(again.out.find("0 done, 4 skipped, 2 failed"), std::string::npos) << again.out;
+    EXPECT_EQ(fs::last_write_time(data + "/SdfSamples/test/plants/a.npz"), before);
+
+    // without the bad ones: success, still nothing to do
+    const std::string good = src.split("good.json", R"({"test": {"plants": ["a", "b", "c"], "other": ["d"]}})");
+    RunResult ok = runCli("preprocess --source " + src.root + " --split " + good + " --data-dir " +
+                          data + kSmall);
+    EXPECT_EQ(ok.exitCode, 0) << ok.err;
+    EXPECT_NE(ok.out.find("0 done, 4 skipped, 0 failed"), std::string::npos) << ok.out;
+
+    // one job or two, the same bytes (a shape never depends on its neighbours)
+    const std::string data1 = src.dir.file("data1");
+    RunResult one = runCli("preprocess -q --jobs 1 --source " + src.root + " --split " + good +
+                           " --data-dir " + data1 + kSmall);
+    EXPECT_EQ(one.exitCode, 0) << one.err;
+    for (const std::string& f : expected)
+        EXPECT_EQ(readText(data + "/" + f), readText(data1 + "/" + f)) << f;
+}
+
+TEST(PreprocessCli, RotationsAndTheOutputSplit) {
+    Source src;
+    const std::string split = src.split("s.json", R"({"corn": {"plants": ["a"]}})");
+    const std::string data = src.dir.file("data");
+    RunResult r = runCli("preprocess -q --source " + src.root + " --split " + split + " --data-dir " +
+                         data + " --name corn50 --rotations 2 --write-split " +
+                         src.dir.file("out.json") + kSmall);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(treeFiles(data), (std::vector<std::string>{
+                                   "NormalizationParameters/corn50/plants/a_rot00.npz",
+                                   "NormalizationParameters/corn50/plants/a_rot01.npz",
+                                   "SdfSamples/corn50/plants/a_rot00.npz",
+                                   "SdfSamples/corn50/plants/a_rot01.npz",
+                                   "SurfaceSamples/corn50/plants/a_rot00.ply",
+                                   "SurfaceSamples/corn50/plants/a_rot01.ply"}));
+    EXPECT_EQ(nlohmann::json::parse(readText(src.dir.file("out.json"))),
+              nlohmann::json::parse(R"({"corn50": {"plants": ["a_rot00", "a_rot01"]}})"));
+}
+
+// --- sharding -----------------------------------------------------------------------
+
+TEST(PreprocessCli, ShardsPartitionTheSplitWithNoOverlapAndNoGap) {
+    Source src;
+    nlohmann::json j;
+    for (int i = 0; i < 10; ++i) j["ds"][i % 2 ? "odd" : "even"].push_back("s" + std::to_string(i));
+    const std::string split = src.split("s.json", j.dump());
+    const std::string base = "preprocess --list --source " + src.root + " --split " + split +
+                             " --data-dir " + src.dir.file("data");
+    std::multiset<std::string> seen;
+    for (int i = 0; i < 3; ++i) {
+        RunResult r = runCli(base + " --shard " + std::to_string(i) + "/3");
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        std::istringstream in(r.out);
+        for (std::string line; std::getline(in, line);) seen.insert(line.substr(0, line.find('\t')));
+        // slurm gives the same share
+        RunResult s = run("SLURM_ARRAY_TASK_ID=" + std::to_string(i) +
+                          " SLURM_ARRAY_TASK_COUNT=3 " + std::string(CLOUDSDF_CLI) + " " + base +
+                          " --shard slurm");
+        EXPECT_EQ(s.out, r.out);
+        // --array=1-3: ids start at 1
+        RunResult m = run("SLURM_ARRAY_TASK_ID=" + std::to_string(i + 1) +
+                          " SLURM_ARRAY_TASK_MIN=1 SLURM_ARRAY_TASK_COUNT=3 " +
+                          std::string(CLOUDSDF_CLI) + " " + base + " --shard slurm");
+        EXPECT_EQ(m.out, r.out);
+    }
+    EXPECT_EQ(seen.size(), 10u);
+    EXPECT_EQ(std::set<std::string>(seen.begin(), seen.end()).size(), 10u);  // no overlap
+    EXPECT_EQ(listDir(src.dir.file("data")).size(), 0u);                   // --list writes nothing
+
+    RunResult unset = run("env -u SLURM_ARRAY_TASK_ID -u SLURM_ARRAY_TASK_COUNT " +
+                          std::string(CLOUDSDF_CLI) + " " + base + " --shard slurm");
+    EXPECT_EQ(unset.exitCode, 1);
+    EXPECT_NE(unset.err.find("SLURM_ARRAY_TASK_ID"), std::string::npos);
+    for (const char* bad : {"3/3", "a/b", "-1/2", "1/0", "1", "slurm2"})
+        EXPECT_EQ(runCli(base + " --shard " + bad).exitCode, 1) << bad;
+}
+
+TEST(Preprocess, ShardArithmetic) {
+    std::vector<ShapeId> all;
+    for (int i = 0; i < 23; ++i) all.push_back({"d", "c", "i" + std::to_string(100 + i)});
+    for (int n : {1, 2, 3, 7, 23, 40}) {
+        std::multiset<std::string> seen;
+        for (int i = 0; i < n; ++i)
+            for (const ShapeId& s : shardShapes(all, {i, n})) seen.insert(s.key());
+        EXPECT_EQ(seen.size(), all.size()) << n;
+        EXPECT_EQ(std::set<std::string>(seen.begin(), seen.end()).size(), all.size()) << n;
+    }
+    EXPECT_EQ(parseShard("2/5").index, 2);
+    EXPECT_EQ(parseShard("2/5").count, 5);
+    EXPECT_THROW(parseShard("5/5"), ValueError);
+    EXPECT_THROW(parseShard(" 1/2"), ValueError);
+    EXPECT_THROW(shardShapes(all, {0, 0}), ValueError);
+}
+
+// --- the split and the lookup -----------------------------------------------------------
+
+TEST(Preprocess, ReadSplitSortsAndRejectsMalformedFiles) {
+    ScratchDir dir;
+    writeText(dir.file("ok.json"), R"({"b": {"y": ["2", "1"]}, "a": {"x": ["z", "z"]}})");
+    const auto shapes = readSplit(dir.file("ok.json"));
+    ASSERT_EQ(shapes.size(), 3u);
+    EXPECT_EQ(shapes[0].key(), "a/x/z");
+    EXPECT_EQ(shapes[1].key(), "b/y/1");
+    EXPECT_EQ(shapes[2].key(), "b/y/2");
+    for (const char* bad : {"{", "[]", R"({"a": ["x"]})", R"({"a": {"x": "y"}})",
+                            R"({"a": {"x": [1]}})", R"({"a": {"x": ["../up"]}})",
+                            R"({"a": {"x": []}})", R"({"a": {"..": ["i"]}})", ""}) {
+        writeText(dir.file("bad.json"), bad);
+        EXPECT_THROW(readSplit(dir.file("bad.json")), InputError) << bad;
+    }
+    EXPECT_THROW(readSplit(dir.file("none.json")), IoError);
+}
+
+TEST(Preprocess, FindCloudLookupOrder) {
+    ScratchDir dir;
+    const std::string s = dir.path();
+    fs::create_directories(s + "/cls/folder");
+    fs::create_directories(s + "/cls/two");
+    writeText(s + "/cls/i.xyz", "0 0 0\n");
+    writeText(s + "/cls/i.ply", "ply\n");          // .ply is tried first
+    writeText(s + "/cls/folder/anything.pcd", "x");  // the only cloud in its folder
+    writeText(s + "/cls/folder/notes.md", "x");
+    writeText(s + "/cls/two/a.ply", "x");
+    writeText(s + "/cls/two/b.ply", "x");           // two clouds: ambiguous, not taken
+    writeText(s + "/flat.TXT", "0 0 0\n");
+    EXPECT_EQ(findCloud(s, {"d", "cls", "i"}), s + "/cls/i.ply");
+    EXPECT_EQ(findCloud(s, {"d", "cls", "folder"}), s + "/cls/folder/anything.pcd");
+    EXPECT_EQ(findCloud(s, {"d", "cls", "two"}), "");
+    EXPECT_EQ(findCloud(s, {"d", "cls", "flat"}), s + "/flat.TXT");
+    EXPECT_EQ(findCloud(s, {"d", "cls", "nothing"}), "");
+}
+
+// --- bad input: one clear error, nonzero, nothing written --------------------------------
+
+TEST(PreprocessCli, BadInputOneErrorLine) {
+    Source src;
+    const std::string good = src.split("good.json", R"({"t": {"plants": ["a"]}})");
+    const std::string malformed = src.split("bad.json", R"({"t": {"plants": ["a")");
+    writeText(src.dir.file("file"), "x");
+    const std::string data = src.dir.file("data");
+    const std::vector<std::string> bad{
+        "--source " + src.root + " --split " + malformed + " --data-dir " + data,
+        "--source " + src.root + " --split " + src.dir.file("none.json") + " --data-dir " + data,
+        "--source " + src.dir.file("nosource") + " --split " + good + " --data-dir " + data,
+        "--source " + src.root + " --split " + good + " --data-dir " + src.dir.file("file") + "/d",
+        "--source " + src.root + " --split " + good + " --data-dir " + data + " --count 0",
+        "--source " + src.root + " --split " + good + " --data-dir " + data + " --count 5000000000",
+    };
+    for (const std::string& args : bad) {
+        RunResult r = runCli("preprocess " + args);
+        EXPECT_EQ(r.exitCode, 1) << args;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << "\n" << r.err;
+        EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+        EXPECT_FALSE(fs::exists(data)) << args;
+    }
+}

@@ -1,0 +1,173 @@
+// cloudsdf area: surface area, enclosed volume and one-sided leaf area of a
+// volume's eps-model (or area and volume of a closed mesh), per connected
+// component, in cloud and normalized units. Method: docs/area.md.
+#include "command.h"
+#include "progress.h"
+
+#include <cloudsdf/error.h>
+#include <cloudsdf/measure.h>
+#include <cloudsdf/mesh.h>
+#include <cloudsdf/volume.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cctype>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+
+namespace cloudsdf::cli {
+namespace {
+
+struct AreaOptions {
+    std::string input;
+    MeasureSettings settings;
+    bool json = false, quiet = false;
+    int maxComponents = 100;
+};
+
+bool isVolumePath(const std::string& path) {
+    std::string ext = std::filesystem::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    return ext == ".vdb";
+}
+
+nlohmann::json orNull(bool known, double value) {
+    return known ? nlohmann::json(value) : nlohmann::json(nullptr);
+}
+
+nlohmann::json componentJson(const AreaMeasure& m, const PartMeasure& p) {
+    const bool t = m.hasThickness;
+    nlohmann::json c;
+    c["area"] = m.cloudArea(p.area);
+    c["volume"] = m.cloudVolume(p.volume);
+    c["leaf_area"] = orNull(t, m.cloudArea(p.leafArea));
+    c["thick_area"] = orNull(t, m.cloudArea(p.thickArea));
+    c["thick_area_core"] = orNull(t, m.cloudArea(p.thickAreaCore));
+    c["thin_area"] = orNull(t, m.cloudArea(p.thinArea));
+    c["area_normalized"] = orNull(t, p.area);
+    c["volume_normalized"] = orNull(t, p.volume);
+    c["leaf_area_normalized"] = orNull(t, p.leafArea);
+    c["triangles"] = p.triangles;
+    c["bounds_min"] = {p.boundsMin[0], p.boundsMin[1], p.boundsMin[2]};
+    c["bounds_max"] = {p.boundsMax[0], p.boundsMax[1], p.boundsMax[2]};
+    return c;
+}
+
+int runArea(const AreaOptions& o) {
+    Progress progress(o.quiet);
+    AreaMeasure m;
+    const bool volumeInput = isVolumePath(o.input);
+    if (volumeInput) {
+        progress.phase("Loading " + o.input);
+        const SdfVolume volume = readVolume(o.input);
+        progress.done(std::to_string(volume.grid->activeVoxelCount()) + " band voxels");
+        progress.phase("Measuring");
+        m = measureVolume(volume, o.settings, &progress);
+    } else {
+        progress.phase("Loading " + o.input);
+        const TriangleMesh mesh = readMesh(o.input);
+        progress.done(std::to_string(mesh.vertices.size()) + " vertices, " +
+                      std::to_string(mesh.triangles.size()) + " triangles");
+        progress.phase("Measuring");
+        m = measureMesh(mesh);
+    }
+    progress.done(std::to_string(m.components.size()) + " components");
+
+    const bool t = m.hasThickness;
+    const PartMeasure& p = m.total;
+    nlohmann::json j;
+    j["input"] = o.input;
+    j["input_type"] = volumeInput ? "volume" : "mesh";
+    j["units"] = volumeInput ? "cloud" : "mesh";
+    j["total_area"] = m.cloudArea(p.area);
+    j["volume"] = m.cloudVolume(p.volume);
+    j["leaf_area"] = orNull(t, m.cloudArea(p.leafArea));
+    j["thick_area"] = orNull(t, m.cloudArea(p.thickArea));
+    j["thick_area_core"] = orNull(t, m.cloudArea(p.thickAreaCore));
+    j["thin_area"] = orNull(t, m.cloudArea(p.thinArea));
+    j["leaf_area_medial"] = orNull(t, m.cloudArea(p.leafAreaMedial));
+    j["leaf_area_steiner"] = orNull(t, m.cloudArea(p.leafAreaSteiner));
+    j["total_area_normalized"] = orNull(t, p.area);
+    j["volume_normalized"] = orNull(t, p.volume);
+    j["leaf_area_normalized"] = orNull(t, p.leafArea);
+    j["thick_area_normalized"] = orNull(t, p.thickArea);
+    j["eps"] = orNull(t, m.eps);
+    j["eps_cloud"] = orNull(t, m.cloudLength(m.eps));
+    j["scale"] = m.scale;
+    j["method"] = o.settings.method == MeasureMethod::Mesh ? "mesh" : "levelset";
+    j["leaf_method"] = o.settings.leafMethod == LeafAreaMethod::Medial ? "medial" : "steiner";
+    j["thick_depth"] = o.settings.thickDepth;
+    j["triangles"] = p.triangles;
+    j["seconds"] = m.seconds;
+    j["component_count"] = m.components.size();
+    j["components"] = nlohmann::json::array();
+    for (std::size_t i = 0; i < m.components.size() && int(i) < o.maxComponents; ++i)
+        j["components"].push_back(componentJson(m, m.components[i]));
+
+    if (o.json) {
+        std::printf("%s\n", j.dump(2).c_str());
+        return 0;
+    }
+    const char* u = volumeInput ? "cloud units" : "mesh units";
+    std::printf("%s (%s)\n", o.input.c_str(), u);
+    std::printf("  total area      %.6g\n", m.cloudArea(p.area));
+    std::printf("  volume          %.6g\n", m.cloudVolume(p.volume));
+    if (t) {
+        std::printf("  leaf area       %.6g   (one-sided, thin parts, %s)\n", m.cloudArea(p.leafArea),
+                    o.settings.leafMethod == LeafAreaMethod::Medial ? "medial" : "Steiner");
+        std::printf("  thick area      %.6g   (surface of parts thicker than %.3g eps)\n",
+                    m.cloudArea(p.thickArea), o.settings.thickDepth);
+        std::printf("  thick, deflated %.6g   (the same surface moved back by eps: the scanned one)\n",
+                    m.cloudArea(p.thickAreaCore));
+        std::printf("  normalized      area %.6g, leaf area %.6g, eps %.4g, scale %.6g\n", p.area,
+                    p.leafArea, m.eps, m.scale);
+    }
+    std::printf("  components      %zu\n", m.components.size());
+    for (std::size_t i = 0; i < m.components.size() && i < 10; ++i) {
+        const PartMeasure& c = m.components[i];
+        if (t)
+            std::printf("    %2zu  area %.6g  volume %.6g  leaf %.6g  thick %.6g\n", i,
+                        m.cloudArea(c.area), m.cloudVolume(c.volume), m.cloudArea(c.leafArea),
+                        m.cloudArea(c.thickArea));
+        else
+            std::printf("    %2zu  area %.6g  volume %.6g\n", i, m.cloudArea(c.area),
+                        m.cloudVolume(c.volume));
+    }
+    if (m.components.size() > 10) std::printf("    ... (--json lists them all)\n");
+    return 0;
+}
+
+std::function<int()> setupArea(CLI::App& app) {
+    auto o = std::make_shared<AreaOptions>();
+    app.add_option("input", o->input, "volume (.vdb) or closed mesh (.ply .obj .off .stl)")->required();
+    app.add_flag("--json", o->json, "print JSON (keys: total_area, volume, leaf_area, thick_area, ...)");
+    const std::map<std::string, MeasureMethod> methods{{"mesh", MeasureMethod::Mesh},
+                                                        {"levelset", MeasureMethod::LevelSet}};
+    app.add_option("--method", o->settings.method, "total area and volume from the mesh or OpenVDB's LevelSetMeasure")
+        ->transform(CLI::CheckedTransformer(methods, CLI::ignore_case))
+        ->default_str("mesh");
+    const std::map<std::string, LeafAreaMethod> leafMethods{{"medial", LeafAreaMethod::Medial},
+                                                             {"steiner", LeafAreaMethod::Steiner}};
+    app.add_option("--leaf-method", o->settings.leafMethod,
+                   "leaf area: medial (projection onto the sheet) or steiner (V/eps - S/2)")
+        ->transform(CLI::CheckedTransformer(leafMethods, CLI::ignore_case))
+        ->default_str("medial");
+    app.add_option("--thick-depth", o->settings.thickDepth,
+                   "thick where f along the inward normal drops below -(1 + this) * eps")
+        ->capture_default_str()->check(CLI::Range(0.01, 100.0));
+    app.add_option("--adaptivity", o->settings.adaptivity, "adaptivity of the measured mesh (0 .. 1)")
+        ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+    app.add_option("--max-components", o->maxComponents, "components listed in the JSON")
+        ->capture_default_str()->check(CLI::Range(0, 1000000));
+    app.add_flag("-q,--quiet", o->quiet, "no progress or phase reports on stderr");
+    return [o] { return runArea(*o); };
+}
+
+}  // namespace
+
+CLOUDSDF_COMMAND(60, "area", "volume or mesh -> area, volume, one-sided leaf area (docs/area.md)", setupArea);
+
+}  // namespace cloudsdf::cli
