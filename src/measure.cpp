@@ -26,7 +26,9 @@ struct VertexInfo {
     Vec3 medial = Vec3::Zero();  // the vertex moved onto the sheet (thin vertices)
     Vec3 normal = Vec3::Zero();  // outward unit normal (the grid's gradient)
     Vec3 sheet = Vec3::Zero();   // the sheet's unit normal at `medial` (unoriented)
+    double spread = 0;           // std. dev. of moved positions across the sheet, within eps
     bool thick = false;
+    bool weak = false;  // below the grow threshold
 };
 
 int findRoot(std::vector<int>& parent, int i) {
@@ -115,7 +117,7 @@ std::vector<double> thickCurvatureTerms(const TriangleMesh& mesh, double eps) {
 // eps of it. On the flat of a leaf that is the leaf's normal; at its rim,
 // where the moved vertices spread across the (noisy) sheet's thickness, it is
 // still the leaf's normal, not the rim's.
-void sheetNormals(std::vector<VertexInfo>& info, double radius) {
+double sheetNormals(std::vector<VertexInfo>& info, double radius) {
     auto cellOf = [radius](const Vec3& p) {
         return Eigen::Vector3i(int(std::floor(p[0] / radius)), int(std::floor(p[1] / radius)),
                                int(std::floor(p[2] / radius)));
@@ -159,8 +161,46 @@ void sheetNormals(std::vector<VertexInfo>& info, double radius) {
             const Eigen::Matrix3d cov = outer / n - mean * mean.transpose();
             Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
             vi.sheet = eig.eigenvectors().col(0);  // smallest eigenvalue first
+            vi.spread = std::sqrt(std::max(0.0, eig.eigenvalues()[0]));
         }
     });
+    double sum = 0;
+    std::size_t n = 0;
+    for (const VertexInfo& vi : info)
+        if (!vi.thick) sum += vi.spread, ++n;
+    return n ? sum / n : 0.0;
+}
+
+// Grow the thick seeds over the surface through `weak` vertices, at most
+// `reach` from the seed a vertex grew from (breadth first over the
+// triangles' vertex adjacency; deterministic). The reach keeps the growth to
+// a thick part's own ends and edges: mis-signed voxels inside leaves make
+// weak vertices too, and unlimited growth would wander up the leaves.
+void growThick(const TriangleMesh& mesh, std::vector<VertexInfo>& info, double reach) {
+    const std::size_t nv = info.size();
+    std::vector<std::size_t> offset(nv + 1, 0);
+    for (const auto& t : mesh.triangles)
+        for (int v : t) ++offset[v + 1];
+    for (std::size_t i = 0; i < nv; ++i) offset[i + 1] += offset[i];
+    std::vector<int> incident(offset[nv]);
+    std::vector<std::size_t> fill(offset.begin(), offset.end() - 1);
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+        for (int v : mesh.triangles[t]) incident[fill[v]++] = int(t);
+    std::vector<int> queue, seedOf(nv, -1);
+    for (std::size_t i = 0; i < nv; ++i)
+        if (info[i].thick) queue.push_back(int(i)), seedOf[i] = int(i);
+    const double reach2 = reach * reach;
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+        const int v = queue[q];
+        const Vec3& seed = mesh.vertices[seedOf[v]];
+        for (std::size_t k = offset[v]; k < offset[v + 1]; ++k)
+            for (int w : mesh.triangles[incident[k]])
+                if (!info[w].thick && info[w].weak && (mesh.vertices[w] - seed).squaredNorm() <= reach2) {
+                    info[w].thick = true;
+                    seedOf[w] = seedOf[v];
+                    queue.push_back(w);
+                }
+    }
 }
 
 void addPart(PartMeasure& into, const PartMeasure& p, bool first) {
@@ -327,9 +367,15 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     }
 
     // Per vertex: outward normal from the grid, the march inward, the move onto the sheet.
+    // Hysteresis: a vertex is a thick seed below -(1 + thickDepth) eps; a
+    // vertex below -(1 + thickGrowDepth) eps is thick when connected to
+    // seeds through such vertices (the ends and edges of a thick part).
     const double depthLimit = -(1.0 + settings.thickDepth) * eps;
+    const double growLimit = -(1.0 + std::min(settings.thickGrowDepth, settings.thickDepth)) * eps;
     const double step = 0.5 * dx;
-    const int steps = int(std::ceil(((1.0 + settings.thickDepth) * eps + 2 * dx) / step));
+    // march far enough to reach the threshold through a noisy, obliquely hit
+    // thick wall: (1 + thickDepth) eps, + eps / 2, + 2 voxels
+    const int steps = int(std::ceil(((1.5 + settings.thickDepth) * eps + 2 * dx) / step));
     std::vector<VertexInfo> info(mesh.vertices.size());
     const openvdb::math::Transform& xform = grid.transform();
     std::atomic<bool> cancelled{false};
@@ -374,6 +420,7 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
                 fmin = std::min(fmin, sampleIndex(xform.worldToIndex(openvdb::Vec3d(q[0], q[1], q[2]))));
             }
             info[i].thick = fmin < depthLimit;
+            info[i].weak = fmin < growLimit;
             info[i].normal = n;
             // f = dist - eps: the sheet point nearest x lies eps + f(x) below it.
             info[i].medial = x - (eps + f0) * n;
@@ -382,9 +429,11 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     if (interrupter) interrupter->end();
     if (cancelled) throw Interrupted();
 
-    sheetNormals(info, eps);
+    growThick(mesh, info, 1.5 * eps);
+    const double layer = sheetNormals(info, eps);
     AreaMeasure m = measureTriangles(mesh, info, eps, settings.leafMethod);
     m.scale = volume.info.scale;
+    m.sheetSpread = layer;
     if (settings.keepMesh) {
         m.thin.resize(mesh.triangles.size());
         for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {

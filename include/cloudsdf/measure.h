@@ -11,8 +11,9 @@
 // around it; of a solid, the solid inflated by eps. Where only a sheet lies
 // beneath the surface, f never drops below -eps (dist >= 0, vis = +1);
 // inside a solid it does (vis = -1). So each surface vertex is classified
-// by the minimum of f along its inward normal, over (1 + thickDepth) eps +
-// 2 voxels: thin if it stays above -(1 + thickDepth) eps, thick otherwise.
+// by the minimum of f along its inward normal, over (1.5 + thickDepth) eps
+// + 2 voxels: thick below -(1 + thickDepth) eps, and, connected over the
+// surface to such vertices, below -(1 + thickGrowDepth) eps; thin otherwise.
 //
 // One-sided leaf area of the thin surface, two estimators:
 //  - Medial (default): move every thin vertex v by eps (+ f(v)) against its
@@ -50,10 +51,15 @@ enum class LeafAreaMethod {
 struct MeasureSettings {
     MeasureMethod method = MeasureMethod::Mesh;
     LeafAreaMethod leafMethod = LeafAreaMethod::Medial;
-    /// A vertex is thick where f along its inward normal drops below
+    /// A vertex is a thick seed where f along its inward normal drops below
     /// -(1 + thickDepth) eps: parts whose own half-thickness exceeds
-    /// thickDepth * eps {0.25}; > 0.
-    double thickDepth = 0.25;
+    /// thickDepth * eps {1}; > 0. Lower values let mis-signed voxels inside
+    /// a leaf's slab (f down to -2 eps) turn leaf surface thick.
+    double thickDepth = 1.0;
+    /// Vertices below -(1 + thickGrowDepth) eps are thick too when connected
+    /// over the surface to a thick seed within 1.5 eps: the ends and edges of
+    /// a thick part, whose interior lies within eps of another face {0.25}.
+    double thickGrowDepth = 0.25;
     /// Adaptivity of the mesh measured (0 .. 1) {0}.
     double adaptivity = 0.0;
     /// Keep the measured mesh and its per-triangle classification in the
@@ -86,6 +92,9 @@ struct AreaMeasure {
     /// eps in normalized units; 0 when measuring a mesh (no eps, no thin/thick split).
     double eps = 0.0;
     bool hasThickness = false;     ///< thin/thick split and leaf area available
+    /// Mean std. dev., across the sheet, of the thin surface moved onto it
+    /// (normalized units): ~0 for a clean sheet, grows with the scan's noise.
+    double sheetSpread = 0;
     PartMeasure total;             ///< normalized units (mesh input: the mesh's units)
     /// Connected components of the surface, largest area first, normalized units.
     std::vector<PartMeasure> components;
