@@ -28,7 +28,6 @@ struct VertexInfo {
     Vec3 sheet = Vec3::Zero();   // the sheet's unit normal at `medial` (unoriented)
     double spread = 0;           // std. dev. of moved positions across the sheet, within eps
     bool thick = false;
-    bool weak = false;  // below the grow threshold
 };
 
 int findRoot(std::vector<int>& parent, int i) {
@@ -169,38 +168,6 @@ double sheetNormals(std::vector<VertexInfo>& info, double radius) {
     for (const VertexInfo& vi : info)
         if (!vi.thick) sum += vi.spread, ++n;
     return n ? sum / n : 0.0;
-}
-
-// Grow the thick seeds over the surface through `weak` vertices, at most
-// `reach` from the seed a vertex grew from (breadth first over the
-// triangles' vertex adjacency; deterministic). The reach keeps the growth to
-// a thick part's own ends and edges: mis-signed voxels inside leaves make
-// weak vertices too, and unlimited growth would wander up the leaves.
-void growThick(const TriangleMesh& mesh, std::vector<VertexInfo>& info, double reach) {
-    const std::size_t nv = info.size();
-    std::vector<std::size_t> offset(nv + 1, 0);
-    for (const auto& t : mesh.triangles)
-        for (int v : t) ++offset[v + 1];
-    for (std::size_t i = 0; i < nv; ++i) offset[i + 1] += offset[i];
-    std::vector<int> incident(offset[nv]);
-    std::vector<std::size_t> fill(offset.begin(), offset.end() - 1);
-    for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
-        for (int v : mesh.triangles[t]) incident[fill[v]++] = int(t);
-    std::vector<int> queue, seedOf(nv, -1);
-    for (std::size_t i = 0; i < nv; ++i)
-        if (info[i].thick) queue.push_back(int(i)), seedOf[i] = int(i);
-    const double reach2 = reach * reach;
-    for (std::size_t q = 0; q < queue.size(); ++q) {
-        const int v = queue[q];
-        const Vec3& seed = mesh.vertices[seedOf[v]];
-        for (std::size_t k = offset[v]; k < offset[v + 1]; ++k)
-            for (int w : mesh.triangles[incident[k]])
-                if (!info[w].thick && info[w].weak && (mesh.vertices[w] - seed).squaredNorm() <= reach2) {
-                    info[w].thick = true;
-                    seedOf[w] = seedOf[v];
-                    queue.push_back(w);
-                }
-    }
 }
 
 void addPart(PartMeasure& into, const PartMeasure& p, bool first) {
@@ -367,11 +334,7 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     }
 
     // Per vertex: outward normal from the grid, the march inward, the move onto the sheet.
-    // Hysteresis: a vertex is a thick seed below -(1 + thickDepth) eps; a
-    // vertex below -(1 + thickGrowDepth) eps is thick when connected to
-    // seeds through such vertices (the ends and edges of a thick part).
     const double depthLimit = -(1.0 + settings.thickDepth) * eps;
-    const double growLimit = -(1.0 + std::min(settings.thickGrowDepth, settings.thickDepth)) * eps;
     const double step = 0.5 * dx;
     // march far enough to reach the threshold through a noisy, obliquely hit
     // thick wall: (1 + thickDepth) eps, + eps / 2, + 2 voxels
@@ -420,7 +383,6 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
                 fmin = std::min(fmin, sampleIndex(xform.worldToIndex(openvdb::Vec3d(q[0], q[1], q[2]))));
             }
             info[i].thick = fmin < depthLimit;
-            info[i].weak = fmin < growLimit;
             info[i].normal = n;
             // f = dist - eps: the sheet point nearest x lies eps + f(x) below it.
             info[i].medial = x - (eps + f0) * n;
@@ -429,7 +391,6 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     if (interrupter) interrupter->end();
     if (cancelled) throw Interrupted();
 
-    growThick(mesh, info, 1.5 * eps);
     const double layer = sheetNormals(info, eps);
     AreaMeasure m = measureTriangles(mesh, info, eps, settings.leafMethod);
     m.scale = volume.info.scale;

@@ -12,8 +12,7 @@
 // beneath the surface, f never drops below -eps (dist >= 0, vis = +1);
 // inside a solid it does (vis = -1). So each surface vertex is classified
 // by the minimum of f along its inward normal, over (1.5 + thickDepth) eps
-// + 2 voxels: thick below -(1 + thickDepth) eps, and, connected over the
-// surface to such vertices, below -(1 + thickGrowDepth) eps; thin otherwise.
+// + 2 voxels: thick below -(1 + thickDepth) eps, thin otherwise.
 //
 // One-sided leaf area of the thin surface, two estimators:
 //  - Medial (default): move every thin vertex v by eps (+ f(v)) against its
@@ -51,15 +50,12 @@ enum class LeafAreaMethod {
 struct MeasureSettings {
     MeasureMethod method = MeasureMethod::Mesh;
     LeafAreaMethod leafMethod = LeafAreaMethod::Medial;
-    /// A vertex is a thick seed where f along its inward normal drops below
+    /// A vertex is thick where f along its inward normal drops below
     /// -(1 + thickDepth) eps: parts whose own half-thickness exceeds
     /// thickDepth * eps {1}; > 0. Lower values let mis-signed voxels inside
-    /// a leaf's slab (f down to -2 eps) turn leaf surface thick.
+    /// a leaf's slab (f down to -2 eps) turn leaf surface thick; higher ones
+    /// count more of a thick part's ends (within eps of a cap) as thin.
     double thickDepth = 1.0;
-    /// Vertices below -(1 + thickGrowDepth) eps are thick too when connected
-    /// over the surface to a thick seed within 1.5 eps: the ends and edges of
-    /// a thick part, whose interior lies within eps of another face {0.25}.
-    double thickGrowDepth = 0.25;
     /// Adaptivity of the mesh measured (0 .. 1) {0}.
     double adaptivity = 0.0;
     /// Keep the measured mesh and its per-triangle classification in the

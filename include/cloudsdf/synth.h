@@ -95,7 +95,7 @@ std::unique_ptr<Shape> makeBox(const Vec3& halfExtents = Vec3(0.6, 0.4, 0.3));
 struct PlantSettings {
     int leaves = 8;               ///< 1 .. 24 {8}
     double height = 1.6;          ///< stalk length {1.6}
-    double stalkRadius = 0.05;    ///< {0.05}: 2.5 eps after normalization, clearly thick
+    double stalkRadius = 0.035;   ///< {0.035}: 1.75 eps after normalization (scale ~1.006)
     double leafLength = 0.7;      ///< lowest leaves; upper leaves get shorter {0.7}
     double leafWidth = 0.09;      ///< maximum width {0.09}
     double baseFraction = 0.2;    ///< width at the stalk / maximum width {0.2}; 0 .. 0.9

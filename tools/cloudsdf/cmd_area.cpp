@@ -101,7 +101,6 @@ int runArea(const AreaOptions& o) {
     j["method"] = o.settings.method == MeasureMethod::Mesh ? "mesh" : "levelset";
     j["leaf_method"] = o.settings.leafMethod == LeafAreaMethod::Medial ? "medial" : "steiner";
     j["thick_depth"] = o.settings.thickDepth;
-    j["thick_grow_depth"] = o.settings.thickGrowDepth;
     j["triangles"] = p.triangles;
     j["seconds"] = m.seconds;
     j["component_count"] = m.components.size();
@@ -158,11 +157,8 @@ std::function<int()> setupArea(CLI::App& app) {
         ->transform(CLI::CheckedTransformer(leafMethods, CLI::ignore_case))
         ->default_str("medial");
     app.add_option("--thick-depth", o->settings.thickDepth,
-                   "thick seed where f along the inward normal drops below -(1 + this) * eps")
+                   "thick where f along the inward normal drops below -(1 + this) * eps")
         ->capture_default_str()->check(CLI::Range(0.01, 100.0));
-    app.add_option("--thick-grow-depth", o->settings.thickGrowDepth,
-                   "also thick, when connected to thick surface: below -(1 + this) * eps")
-        ->capture_default_str()->check(CLI::Range(0.0, 100.0));
     app.add_option("--adaptivity", o->settings.adaptivity, "adaptivity of the measured mesh (0 .. 1)")
         ->capture_default_str()->check(CLI::Range(0.0, 1.0));
     app.add_option("--max-components", o->maxComponents, "components listed in the JSON")
