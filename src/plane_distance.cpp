@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace cloudsdf {
 
@@ -32,6 +33,19 @@ struct Adaptor {
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<
     nanoflann::L2_Simple_Adaptor<double, Adaptor>, Adaptor, 3, std::uint32_t>;
 constexpr int kMaxQuery = 32;
+
+// nanoflann result set for the one nearest point within a known bound: the
+// bound prunes the tree from the start instead of after the first leaf.
+struct NearestWithin {
+    double worst;  // squared
+    std::uint32_t index = std::numeric_limits<std::uint32_t>::max();
+    bool full() const { return true; }
+    double worstDist() const { return worst; }
+    bool addPoint(double d2, std::uint32_t i) {
+        if (d2 < worst) { worst = d2; index = i; }
+        return true;
+    }
+};
 // |n0 . (p - p0)| / |p - p0| above this: p lies on another sheet (~30 deg).
 constexpr double kSameSheet = 0.5;
 }  // namespace
@@ -110,24 +124,51 @@ PlaneDistance::~PlaneDistance() = default;
 PlaneDistance::PlaneDistance(PlaneDistance&&) noexcept = default;
 PlaneDistance& PlaneDistance::operator=(PlaneDistance&&) noexcept = default;
 
-double PlaneDistance::pointDistance(const Vec3& x) const {
+namespace {
+// Nearest point of `tree` to x, its squared distance in d2.
+std::uint32_t nearestPoint(const Tree& tree, const Vec3& x, double bound, double& d2) {
+    if (bound > 0) {
+        // a hair wider: the caller's bound is exact only in real arithmetic
+        const double b = bound * (1 + 1e-9) + 1e-12;
+        NearestWithin result{b * b};
+        tree.findNeighbors(result, x.data(), nanoflann::SearchParams());
+        if (result.index != std::numeric_limits<std::uint32_t>::max()) {
+            d2 = result.worst;
+            return result.index;
+        }
+    }
     std::uint32_t idx = 0;
+    tree.knnSearch(x.data(), 1, &idx, &d2);
+    return idx;
+}
+}  // namespace
+
+double PlaneDistance::pointDistance(const Vec3& x, double bound) const {
     double d2 = 0;
-    impl_->tree.knnSearch(x.data(), 1, &idx, &d2);
+    nearestPoint(impl_->tree, x, bound, d2);
     return std::sqrt(d2);
 }
 
 double PlaneDistance::operator()(const Vec3& x) const {
+    double nearest = 0;
+    return (*this)(x, nearest);
+}
+
+double PlaneDistance::operator()(const Vec3& x, double& nearest) const {
     const Impl& m = *impl_;
     const PlaneDistanceSettings& ps = m.settings;
     std::uint32_t idx[kMaxQuery];
     double d2[kMaxQuery];
-    const std::size_t found = m.tree.knnSearch(x.data(), std::size_t(ps.queryNeighbors), idx, d2);
-    const double d0 = std::sqrt(d2[0]);
+    // Most queries (a volume's band) are farther than blendEnd * h, where
+    // the answer is eq. (3): one nearest neighbour decides that, at a
+    // fraction of the cost of the full neighbourhood.
+    idx[0] = nearestPoint(m.tree, x, nearest, d2[0]);
+    const double d0 = nearest = std::sqrt(d2[0]);
     const double h = m.spacing[idx[0]];
     if (!(h > 0)) return d0;
     const double end = ps.blendEnd * h;
     if (d0 >= end) return d0;
+    const std::size_t found = m.tree.knnSearch(x.data(), std::size_t(ps.queryNeighbors), idx, d2);
     const Vec3& n0 = m.normals[idx[0]];
     if (!(n0.squaredNorm() > 0)) return d0;
     const Vec3& p0 = m.data.points[idx[0]];

@@ -294,6 +294,44 @@ ShapeOutcome processShape(const PreprocessSettings& s, const ShapeId& shape,
     }
 }
 
+// DeepSDF's preprocess_data.py records, in <data dir>/.datasources.json,
+// which source folder each dataset name came from (append_data_source_map),
+// and refuses a name already taken by another source. The same here.
+void appendDataSourceMap(const PreprocessSettings& s, const std::vector<ShapeId>& shapes) {
+    const fs::path mapPath = fs::path(s.dataDir) / ".datasources.json";
+    nlohmann::json map = nlohmann::json::object();
+    std::error_code ec;
+    if (fs::exists(mapPath, ec)) {
+        std::ifstream in(mapPath);
+        try {
+            map = nlohmann::json::parse(in);
+        } catch (const nlohmann::json::exception& e) {
+            throw InputError(mapPath.string() + ": not JSON (" + e.what() + ")");
+        }
+        if (!map.is_object()) throw InputError(mapPath.string() + ": not a JSON object");
+    }
+    const std::string source = fs::absolute(s.source).lexically_normal().string();
+    bool changed = false;
+    for (const ShapeId& shape : shapes) {
+        const std::string name = s.name.empty() ? shape.dataset : s.name;
+        if (!map.contains(name)) {
+            map[name] = source;
+            changed = true;
+        } else if (map[name] != source) {
+            throw InputError(mapPath.string() + ": dataset '" + name + "' already comes from " +
+                             map[name].dump() + ", not " + source + " (DeepSDF's rule; use --name)");
+        }
+    }
+    if (!changed) return;
+    AtomicFile out(mapPath.string());
+    {
+        std::ofstream f(out.tempPath());
+        f << map.dump(2) << "\n";
+        if (!f) throw IoError(mapPath.string() + ": cannot write");
+    }
+    out.commit();
+}
+
 }  // namespace
 
 PreprocessReport preprocess(const PreprocessSettings& settings, const ShapeCallback& onShape,
@@ -303,6 +341,7 @@ PreprocessReport preprocess(const PreprocessSettings& settings, const ShapeCallb
     const std::vector<ShapeId> all = readSplit(settings.split);
     const std::vector<ShapeId> shapes = shardShapes(all, settings.shard);
     makeDirectories(settings.dataDir);
+    appendDataSourceMap(settings, shapes);
 
     PreprocessReport report;
     report.splitShapes = all.size();

@@ -12,9 +12,11 @@ extern "C" {
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <iterator>
 #include <memory>
 
 namespace cloudsdf {
@@ -123,7 +125,7 @@ bool ViewHull::insidePlane(const Plane& p, const Vec3& y) const {
 }
 
 ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
-                   bool keepQueryStructure, bool cull)
+                   bool keepQueryStructure, bool cull, const std::vector<int>* likelyVertices)
     : view_(view), radius_(radius) {
     const int n = int(points.size());
     // View frame: e0 looks from C towards the origin (the cloud's centre).
@@ -143,40 +145,63 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
     }
 
     // Exact culling: the hull of a subset lies inside the full hull, so a
-    // point strictly inside the hull of the nearest point per direction cell
-    // cannot be a vertex of (or lie on) the full hull. Qhull then runs on
-    // the survivors only. See docs/performance.md for what this buys.
+    // point strictly inside the hull of a subset cannot be a vertex of (or
+    // lie on) the full hull. Qhull then runs on the survivors only. The
+    // subset is `likelyVertices` when given, else the nearest point per
+    // direction cell. See docs/performance.md for what this buys.
     std::vector<int> candidates;
     if (cull && n > 4 * kCullMinPoints) {
-        const int cells = std::max(4, int(std::sqrt(double(n) / kCullPointsPerCell)));
-        std::vector<int> best(std::size_t(cells) * cells, -1);
-        std::vector<double> bestRho(best.size(), -1.0);
-        // cone of the cloud as seen from C, in gnomonic coordinates
-        double uMin = 1e300, uMax = -1e300, vMin = 1e300, vMax = -1e300;
-        std::vector<double> pu(n), pv(n);
-        for (int i = 0; i < n; ++i) {
-            const double a = flippedPoints[i].dot(e0_);
-            pu[i] = a > 0 ? flippedPoints[i].dot(e1_) / a : 0;
-            pv[i] = a > 0 ? flippedPoints[i].dot(e2_) / a : 0;
-            uMin = std::min(uMin, pu[i]); uMax = std::max(uMax, pu[i]);
-            vMin = std::min(vMin, pv[i]); vMax = std::max(vMax, pv[i]);
+        std::vector<char> isRep(n, 0);
+        if (likelyVertices) {
+            for (int i : *likelyVertices)
+                if (i >= 0 && i < n) isRep[i] = 1;
+        } else {
+            const int cells = std::max(4, int(std::sqrt(double(n) / kCullPointsPerCell)));
+            std::vector<int> best(std::size_t(cells) * cells, -1);
+            std::vector<double> bestRho(best.size(), -1.0);
+            // cone of the cloud as seen from C, in gnomonic coordinates
+            double uMin = 1e300, uMax = -1e300, vMin = 1e300, vMax = -1e300;
+            std::vector<double> pu(n), pv(n);
+            for (int i = 0; i < n; ++i) {
+                const double a = flippedPoints[i].dot(e0_);
+                pu[i] = a > 0 ? flippedPoints[i].dot(e1_) / a : 0;
+                pv[i] = a > 0 ? flippedPoints[i].dot(e2_) / a : 0;
+                uMin = std::min(uMin, pu[i]); uMax = std::max(uMax, pu[i]);
+                vMin = std::min(vMin, pv[i]); vMax = std::max(vMax, pv[i]);
+            }
+            const double inv = cells / (std::max(uMax - uMin, vMax - vMin) * (1 + 1e-9) + 1e-300);
+            for (int i = 0; i < n; ++i) {
+                const int ci = std::min(cells - 1, int((pu[i] - uMin) * inv));
+                const int cj = std::min(cells - 1, int((pv[i] - vMin) * inv));
+                const std::size_t c = std::size_t(cj) * cells + ci;
+                const double rho = flippedPoints[i].squaredNorm();
+                if (rho > bestRho[c]) { bestRho[c] = rho; best[c] = i; }
+            }
+            for (int i : best)
+                if (i >= 0) isRep[i] = 1;
         }
-        const double inv = cells / (std::max(uMax - uMin, vMax - vMin) * (1 + 1e-9) + 1e-300);
-        for (int i = 0; i < n; ++i) {
-            const int ci = std::min(cells - 1, int((pu[i] - uMin) * inv));
-            const int cj = std::min(cells - 1, int((pv[i] - vMin) * inv));
-            const std::size_t c = std::size_t(cj) * cells + ci;
-            const double rho = flippedPoints[i].squaredNorm();
-            if (rho > bestRho[c]) { bestRho[c] = rho; best[c] = i; }
-        }
+        std::vector<int> repIndex;
         PointCloud reps;
-        for (int i : best)
-            if (i >= 0) reps.push_back(points[i]);
-        const ViewHull coarse(reps, view, radius, true, false);
-        if (!coarse.flat()) {
-            for (int i = 0; i < n; ++i)
-                if (coarse.sees(points[i])) candidates.push_back(i);
-            culled_ = std::size_t(n) - candidates.size();
+        for (int i = 0; i < n; ++i)
+            if (isRep[i]) { repIndex.push_back(i); reps.push_back(points[i]); }
+        if (reps.size() >= 4) {
+            ViewHull coarse(reps, view, radius, true, false);
+            if (!coarse.flat()) {
+                std::vector<int> outside;
+                for (int i = 0; i < n; ++i)
+                    if (!isRep[i] && coarse.seesFlipped(flippedPoints[i])) outside.push_back(i);
+                if (outside.empty()) {
+                    // Nothing outside the subset's hull: it is the hull.
+                    for (int& v : coarse.visible_) v = repIndex[v];
+                    const std::size_t culled = std::size_t(n) - reps.size();
+                    *this = std::move(coarse);
+                    culled_ = culled;
+                    return;
+                }
+                std::merge(repIndex.begin(), repIndex.end(), outside.begin(), outside.end(),
+                           std::back_inserter(candidates));
+                culled_ = std::size_t(n) - candidates.size();
+            }
         }
     }
     if (culled_ == 0) {
@@ -202,6 +227,7 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
 
     // Planes of every facet; the far ones (not touching C) get projected.
     planes_.reserve(hull.facets.size());
+    std::vector<Triangle2> tris;
     double uMin = 1e300, uMax = -1e300, vMin = 1e300, vMax = -1e300;
     for (const auto& f : hull.facets) {
         planes_.push_back(Plane{{f.n[0], f.n[1], f.n[2]}, f.d});
@@ -216,13 +242,27 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
             uMin = std::min(uMin, t.u[k]); uMax = std::max(uMax, t.u[k]);
             vMin = std::min(vMin, t.v[k]); vMax = std::max(vMax, t.v[k]);
         }
-        farPlane_.push_back(int(planes_.size() - 1));
-        farTri_.push_back(t);
+        // Edge e: w = (u1 - u0)(v - v0) - (v1 - v0)(u - u0), made >= 0
+        // inside and divided by twice the area, so that the inclusive slack
+        // kEdgeTolerance is relative to the triangle's own size.
+        const double area = (t.u[1] - t.u[0]) * (t.v[2] - t.v[0]) - (t.u[2] - t.u[0]) * (t.v[1] - t.v[0]);
+        const double scale = (area >= 0 ? 1.0 : -1.0) / std::max(std::abs(area), 1e-300);
+        FarFacet ff;
+        for (int e = 0; e < 3; ++e) {
+            const int e1 = (e + 1) % 3;
+            const double du = t.u[e1] - t.u[e], dv = t.v[e1] - t.v[e];
+            ff.a[e] = -dv * scale;
+            ff.b[e] = du * scale;
+            ff.c[e] = (dv * t.u[e] - du * t.v[e]) * scale;
+        }
+        ff.plane = planes_.back();
+        far_.push_back(ff);
+        tris.push_back(t);
     }
-    if (farTri_.empty()) return;
+    if (far_.empty()) return;
 
     // Uniform grid over the projected far facets, about two cells per facet.
-    gridN_ = std::clamp(int(std::sqrt(2.0 * farTri_.size())), 1, 4096);
+    gridN_ = std::clamp(int(std::sqrt(2.0 * far_.size())), 1, 4096);
     const double extent = std::max(uMax - uMin, vMax - vMin) * (1 + 1e-9) + 1e-300;
     u0_ = uMin;
     v0_ = vMin;
@@ -239,7 +279,7 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
         j1 = std::clamp(int((tv1 + pad - v0_) * cellInv_), 0, gridN_ - 1);
     };
     cellStart_.assign(std::size_t(gridN_) * gridN_ + 1, 0);
-    for (const Triangle2& t : farTri_) {
+    for (const Triangle2& t : tris) {
         int i0, i1, j0, j1;
         cellRange(t, i0, i1, j0, j1);
         for (int j = j0; j <= j1; ++j)
@@ -248,17 +288,105 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
     for (std::size_t c = 1; c < cellStart_.size(); ++c) cellStart_[c] += cellStart_[c - 1];
     cellFacets_.resize(cellStart_.back());
     std::vector<std::uint32_t> fill(cellStart_.begin(), cellStart_.end() - 1);
-    for (std::size_t f = 0; f < farTri_.size(); ++f) {
+    for (std::size_t f = 0; f < tris.size(); ++f) {
         int i0, i1, j0, j1;
-        cellRange(farTri_[f], i0, i1, j0, j1);
+        cellRange(tris[f], i0, i1, j0, j1);
         for (int j = j0; j <= j1; ++j)
             for (int i = i0; i <= i1; ++i) cellFacets_[fill[std::size_t(j) * gridN_ + i]++] = std::uint32_t(f);
+    }
+    buildInnerRadii(tris, extent);
+}
+
+// Fast rejection for sees(). The projected far facets tile a convex polygon
+// (the cross-section of the hull's cone at C). A ray from C through a cell
+// wholly inside that polygon leaves the hull through one of the facets the
+// cell lists, and no facet plane is crossed before the exit (the segment
+// from C to the exit lies in the convex hull). So the smallest distance from
+// C at which the ray can cross a listed plane, over the whole cell, bounds
+// the exit from below: a flipped query nearer to C than that is strictly
+// inside, whichever facet the full test would pick. Deep hidden points (the
+// inside of a solid, tested against every view) are decided by this one
+// comparison.
+void ViewHull::buildInnerRadii(const std::vector<Triangle2>& tris, double extent) {
+    cellInner2_.assign(std::size_t(gridN_) * gridN_, -1.0);
+    // The polygon: the 2D convex hull of the projected far vertices
+    // (Andrew's monotone chain), counter-clockwise.
+    using P2 = std::pair<double, double>;
+    std::vector<P2> p;
+    p.reserve(3 * tris.size());
+    for (const Triangle2& t : tris)
+        for (int k = 0; k < 3; ++k) p.emplace_back(t.u[k], t.v[k]);
+    std::sort(p.begin(), p.end());
+    p.erase(std::unique(p.begin(), p.end()), p.end());
+    if (p.size() < 3) return;
+    auto cross = [](const P2& o, const P2& a, const P2& b) {
+        return (a.first - o.first) * (b.second - o.second) - (a.second - o.second) * (b.first - o.first);
+    };
+    std::vector<P2> hull(2 * p.size());
+    std::size_t h = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        while (h >= 2 && cross(hull[h - 2], hull[h - 1], p[i]) <= 0) --h;
+        hull[h++] = p[i];
+    }
+    for (std::size_t i = p.size() - 1, lower = h + 1; i-- > 0;) {
+        while (h >= lower && cross(hull[h - 2], hull[h - 1], p[i]) <= 0) --h;
+        hull[h++] = p[i];
+    }
+    hull.resize(h - 1);
+    if (hull.size() < 3) return;
+    // Where each horizontal grid line crosses the polygon: [lo, hi] in u.
+    const double cell = 1.0 / cellInv_;
+    const double margin = 1e-9 * extent;
+    std::vector<double> lo(gridN_ + 1, 1e300), hi(gridN_ + 1, -1e300);
+    for (int j = 0; j <= gridN_; ++j) {
+        const double v = v0_ + j * cell;
+        for (std::size_t e = 0; e < hull.size(); ++e) {
+            const P2& a = hull[e];
+            const P2& b = hull[(e + 1) % hull.size()];
+            if ((a.second - v) * (b.second - v) > 0 || a.second == b.second) continue;
+            const double u = a.first + (v - a.second) / (b.second - a.second) * (b.first - a.first);
+            lo[j] = std::min(lo[j], u);
+            hi[j] = std::max(hi[j], u);
+        }
+    }
+    for (int j = 0; j < gridN_; ++j) {
+        // a convex polygon's width is concave in v: the row's extremes bound it
+        const double rowLo = std::max(lo[j], lo[j + 1]) + margin;
+        const double rowHi = std::min(hi[j], hi[j + 1]) - margin;
+        const double va = v0_ + j * cell, vb = va + cell;
+        for (int i = 0; i < gridN_; ++i) {
+            const double ua = u0_ + i * cell, ub = ua + cell;
+            const std::size_t c = std::size_t(j) * gridN_ + i;
+            if (!(ua >= rowLo && ub <= rowHi) || cellStart_[c] == cellStart_[c + 1]) continue;
+            // Along w = e0 + u e1 + v e2 a plane n.y + d = 0 is crossed at
+            // |y| = -d |w| / (n.w); over the cell |w| is smallest at the
+            // point nearest (0, 0) and n.w, linear, is largest at a corner.
+            const double uc = std::clamp(0.0, ua, ub), vc = std::clamp(0.0, va, vb);
+            const double wMin = std::sqrt(1.0 + uc * uc + vc * vc);
+            double inner = 1e300;
+            for (std::uint32_t k = cellStart_[c]; k < cellStart_[c + 1]; ++k) {
+                const Plane& pl = far_[cellFacets_[k]].plane;
+                const Vec3 n(pl.n[0], pl.n[1], pl.n[2]);
+                const double n0 = n.dot(e0_), n1 = n.dot(e1_), n2 = n.dot(e2_);
+                const double nw = std::max({n0 + ua * n1 + va * n2, n0 + ub * n1 + va * n2,
+                                            n0 + ua * n1 + vb * n2, n0 + ub * n1 + vb * n2});
+                if (nw > 0) inner = std::min(inner, -pl.d * wMin / nw);
+            }
+            // Shrunk so that the answer never differs from the facet test's,
+            // whose plane tolerance is kPlaneTolerance * R.
+            inner = inner * (1.0 - 1e-8) - 2.0 * kPlaneTolerance * radius_;
+            if (inner > 0 && inner < 1e299) cellInner2_[c] = inner * inner;
+        }
     }
 }
 
 bool ViewHull::sees(const Vec3& x) const {
     if (flat_ || gridN_ == 0) return true;
-    const Vec3 y = flip(x);
+    return seesFlipped(flip(x));
+}
+
+bool ViewHull::seesFlipped(const Vec3& y) const {
+    if (flat_ || gridN_ == 0) return true;
     const double a = y.dot(e0_);
     if (!(a > 0)) return true;  // behind C: outside the hull's cone
     const double u = y.dot(e1_) / a, v = y.dot(e2_) / a;
@@ -266,19 +394,13 @@ bool ViewHull::sees(const Vec3& x) const {
     const int j = int(std::floor((v - v0_) * cellInv_));
     if (i < 0 || j < 0 || i >= gridN_ || j >= gridN_) return true;
     const std::size_t cell = std::size_t(j) * gridN_ + i;
+    if (y.squaredNorm() < cellInner2_[cell]) return false;
     for (std::uint32_t k = cellStart_[cell]; k < cellStart_[cell + 1]; ++k) {
-        const Triangle2& t = farTri_[cellFacets_[k]];
-        // Edge functions, scaled by the triangle's own size for the slack.
-        const double area = (t.u[1] - t.u[0]) * (t.v[2] - t.v[0]) - (t.u[2] - t.u[0]) * (t.v[1] - t.v[0]);
-        const double s = area >= 0 ? 1.0 : -1.0;
-        const double slack = -kEdgeTolerance * std::abs(area) - 1e-300;
-        bool in = true;
-        for (int e = 0; e < 3 && in; ++e) {
-            const int e1 = (e + 1) % 3;
-            const double w = (t.u[e1] - t.u[e]) * (v - t.v[e]) - (t.v[e1] - t.v[e]) * (u - t.u[e]);
-            in = s * w >= slack;
-        }
-        if (in) return !insidePlane(planes_[farPlane_[cellFacets_[k]]], y);
+        const FarFacet& f = far_[cellFacets_[k]];
+        if (f.a[0] * u + f.b[0] * v + f.c[0] >= -kEdgeTolerance &&
+            f.a[1] * u + f.b[1] * v + f.c[1] >= -kEdgeTolerance &&
+            f.a[2] * u + f.b[2] * v + f.c[2] >= -kEdgeTolerance)
+            return !insidePlane(f.plane, y);
     }
     return true;  // the ray from C misses every far facet: outside the cone
 }
@@ -314,22 +436,25 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
     std::vector<std::vector<int>> surfaceVisible(k);
     std::vector<double> signR(k), surfaceR(k);
     if (interrupter) interrupter->start("Hidden point removal");
-    // One task per (view, radius): 2k hulls, each single-threaded Qhull.
-    tbb::parallel_for(0, 2 * k, [&](int task) {
-        if (interrupter && interrupter->wasInterrupted(100 * task / (2 * k))) return;
-        const int v = task / 2;
+    // One task per view, each single-threaded Qhull. The surface hull goes
+    // first: a point visible at the sign radius is nearly always visible at
+    // the (larger) surface radius too, so its visible points are the sign
+    // hull's likely vertices and usually its only Qhull input (exact either
+    // way; see ViewHull).
+    std::atomic<int> finished{0};
+    tbb::parallel_for(0, k, [&](int v) {
+        if (interrupter && interrupter->wasInterrupted(100 * finished / k)) return;
         const Vec3& c = views_[v];
-        if (task % 2 == 0) {
-            // The sign hull must contain every later query in its flip sphere.
-            const double far = c.norm() + queryRadius_;
-            signR[v] = far * std::pow(10.0, s.gammaSign);
-            signHulls[v] = std::make_unique<ViewHull>(points, c, signR[v], true);
-        } else {
-            double far = 0;
-            for (const Vec3& p : points) far = std::max(far, (p - c).norm());
-            surfaceR[v] = far * std::pow(10.0, s.gammaSurface);
-            surfaceVisible[v] = ViewHull(points, c, surfaceR[v], false).visibleIndices();
-        }
+        double far = 0;
+        for (const Vec3& p : points) far = std::max(far, (p - c).norm());
+        surfaceR[v] = far * std::pow(10.0, s.gammaSurface);
+        surfaceVisible[v] = ViewHull(points, c, surfaceR[v], false).visibleIndices();
+        // The sign hull must contain every later query in its flip sphere.
+        signR[v] = (c.norm() + queryRadius_) * std::pow(10.0, s.gammaSign);
+        const bool nested = s.gammaSign <= s.gammaSurface;
+        signHulls[v] = std::make_unique<ViewHull>(points, c, signR[v], true, true,
+                                                  nested ? &surfaceVisible[v] : nullptr);
+        ++finished;
     });
     if (interrupter) {
         const bool stop = interrupter->wasInterrupted(100);

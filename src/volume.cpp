@@ -97,14 +97,30 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
         for (std::size_t l = range.begin(); l != range.end(); ++l) {
             auto& leaf = leaves.leaf(l);
             const openvdb::Vec3d c = transform->indexToWorld(leaf.origin().asVec3d() + openvdb::Vec3d(3.5));
-            if (sdf.pointDistance(Vec3(c.x(), c.y(), c.z())) - leafHalfDiagonal - sdf.distanceSlack() > reach)
-                continue;
+            const Vec3 centre(c.x(), c.y(), c.z());
+            const double centreNearest = sdf.pointDistance(centre);
+            if (centreNearest - leafHalfDiagonal - sdf.distanceSlack() > reach) continue;
             int hint = 0;
             bool any = false;
+            // Bounds on the distance to the nearest surface point, carried
+            // from voxel to voxel by the triangle inequality: voxels that
+            // are surely beyond reach are skipped, the rest search within
+            // the upper bound.
+            Vec3 last = centre;
+            double lo = centreNearest, hi = centreNearest;
             for (auto v = leaf.beginValueAll(); v; ++v) {
                 const openvdb::Vec3d w = transform->indexToWorld(v.getCoord());
                 const Vec3 x(w.x(), w.y(), w.z());
-                const double d = sdf.distance(x);
+                const double step = (x - last).norm();
+                last = x;
+                lo -= step;
+                hi += step;
+                double d = reach;
+                if (lo - sdf.distanceSlack() < reach) {
+                    double nearest = hi;
+                    d = sdf.distance(x, nearest);
+                    lo = hi = nearest;
+                }
                 if (d >= reach) {  // |f| >= band; sign is set by the flood fill
                     v.setValue(fBand);
                     v.setValueOff();

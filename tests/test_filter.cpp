@@ -68,6 +68,32 @@ TEST(OutlierFilter, RemovesFarOutliersKeepsSphere) {
     EXPECT_TRUE(isOrderedSubset(kept, points));  // order, and the original doubles
 }
 
+TEST(OutlierFilter, DefaultsKeepAnOutlierFreeCloudWhole) {
+    // The statistic measures spread, not outliers: with none present, a
+    // one-sigma threshold still cuts the upper tail (12-16% of any clean
+    // cloud, measured in docs/parameters.md), which punches holes through
+    // which hidden points look visible. The defaults must not.
+    const PointCloud points = sphereWithOutliers(20000, 0);
+    const size_t kept = removeStatisticalOutliers(points).size();
+    EXPECT_GE(kept, 19800u);  // < 1% removed
+    EXPECT_LT(removeStatisticalOutliers(points, {50, 1.0}).size(), 18500u);  // the old default: > 7.5%
+}
+
+TEST(OutlierFilter, ParallelStatisticEqualsPclsClass) {
+    using Impl = OutlierFilterSettings::Implementation;
+    for (const auto& [n, outliers] : {std::pair<size_t, size_t>{20000, 0}, {20000, 200}, {3000, 30}}) {
+        const PointCloud points = sphereWithOutliers(n, outliers, unsigned(n + outliers));
+        for (const OutlierFilterSettings base : {OutlierFilterSettings{}, OutlierFilterSettings{50, 1.0}}) {
+            OutlierFilterSettings pcl = base, ours = base;
+            pcl.implementation = Impl::PclClass;
+            ours.implementation = Impl::Parallel;
+            const PointCloud a = removeStatisticalOutliers(points, pcl);
+            EXPECT_EQ(removeStatisticalOutliers(points, ours), a) << n << " points, " << outliers << " outliers";
+            EXPECT_LT(a.size(), points.size());  // the comparison must have something to agree on
+        }
+    }
+}
+
 TEST(OutlierFilter, SettingsAreUsed) {
     // No outliers: they would inflate the spread so that even 0.2 sigma keeps
     // the whole sphere. Random sampling leaves some points more isolated.
@@ -79,8 +105,8 @@ TEST(OutlierFilter, SettingsAreUsed) {
 }
 
 TEST(OutlierFilter, TinyCloudsUnchanged) {
-    PointCloud points = sphereWithOutliers(49, 0);
-    points.push_back({100, 100, 100});  // an obvious outlier, but 50 points only
+    PointCloud points = sphereWithOutliers(9, 0);
+    points.push_back({100, 100, 100});  // an obvious outlier, but 10 points only
     EXPECT_EQ(removeStatisticalOutliers(points), points);
     EXPECT_EQ(removeStatisticalOutliers({}), PointCloud{});
     EXPECT_EQ(removeStatisticalOutliers({{1, 2, 3}}, {1, 1.0}), (PointCloud{{1, 2, 3}}));
@@ -118,12 +144,15 @@ TEST(OutlierFilter, Corn50) {
     const PointCloud kept = removeStatisticalOutliers(points);
     const double cpu = threadCpuMs() - cpuStart;
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    std::printf("[ info     ] corn50/10.ply: filter (50, 1.0) kept %zu of %zu, removed %zu, "
+    std::printf("[ info     ] corn50/10.ply: filter (10, 3.0) kept %zu of %zu, removed %zu, "
                 "in %.1f ms wall, %.1f ms cpu\n",
                 kept.size(), points.size(), points.size() - kept.size(), ms, cpu);
     EXPECT_TRUE(isOrderedSubset(kept, points));
-    // A one-sigma threshold on a real scan removes some points, never most.
-    EXPECT_GT(kept.size(), points.size() * 8 / 10);
+    // A real scan loses some points, never many (1.7% measured).
+    EXPECT_GT(kept.size(), points.size() * 95 / 100);
     EXPECT_LT(kept.size(), points.size());
     EXPECT_EQ(removeStatisticalOutliers(points), kept);  // deterministic
+    OutlierFilterSettings pcl;
+    pcl.implementation = OutlierFilterSettings::Implementation::PclClass;
+    EXPECT_EQ(removeStatisticalOutliers(points, pcl), kept);  // PCL's own class agrees
 }

@@ -104,3 +104,29 @@ TEST(PlaneDistance, ModesAndBadInput) {
     EXPECT_LE(plane(x), point(x));
     EXPECT_EQ(point.points().size(), 100u);
 }
+
+TEST(PlaneDistance, BoundedSearchGivesTheSameAnswer) {
+    // The volume walks voxels carrying an upper bound on the nearest-point
+    // distance (last answer + step); any valid bound must change nothing.
+    const PointCloud p = sphere(5000, 11);
+    const PlaneDistance d(p);
+    std::mt19937_64 rng(12);
+    std::uniform_real_distribution<double> u(-1.3, 1.3), slack(0.0, 0.2);
+    Vec3 last(0, 0, 0);
+    double lastNearest = d.pointDistance(last);
+    int near = 0;
+    for (int i = 0; i < 4000; ++i) {
+        // alternate coherent steps and jumps
+        const Vec3 x = i % 2 ? Vec3(last + Vec3(0.01, -0.005, 0.003)) : Vec3(u(rng), u(rng), u(rng));
+        const double exact = d.pointDistance(x);
+        double nearest = lastNearest + (x - last).norm() + (i % 3 == 0 ? 0.0 : slack(rng));
+        const double bounded = d(x, nearest);
+        ASSERT_EQ(bounded, d(x)) << i;
+        ASSERT_EQ(nearest, exact) << i;
+        ASSERT_EQ(d.pointDistance(x, exact), exact) << i;  // the tightest bound there is
+        near += exact < 0.05;
+        last = x;
+        lastNearest = exact;
+    }
+    EXPECT_GT(near, 200);  // both branches of the plane distance were taken
+}

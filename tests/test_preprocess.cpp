@@ -102,7 +102,7 @@ TEST(PreprocessCli, WritesTheTreeListsFailuresAndResumes) {
     EXPECT_NE(r.err.find("2 of 6 shapes failed"), std::string::npos) << r.err;
     EXPECT_NE(r.out.find("4 done, 0 skipped, 2 failed"), std::string::npos) << r.out;
 
-    std::vector<std::string> expected;
+    std::vector<std::string> expected{".datasources.json"};
     for (const char* s : {"other/d", "plants/a", "plants/b", "plants/c"}) {
         expected.push_back(std::string("NormalizationParameters/test/") + s + ".npz");
         expected.push_back(std::string("SdfSamples/test/") + s + ".npz");
@@ -110,6 +110,9 @@ TEST(PreprocessCli, WritesTheTreeListsFailuresAndResumes) {
     }
     std::sort(expected.begin(), expected.end());
     EXPECT_EQ(treeFiles(data), expected);  // nothing for the failures, no temporaries
+    // DeepSDF's record of where each dataset came from
+    const auto sources = nlohmann::json::parse(readText(data + "/.datasources.json"));
+    EXPECT_EQ(sources, nlohmann::json({{"test", fs::absolute(src.root).lexically_normal().string()}}));
 
     // DeepSDF reads them with np.load
     const auto s = python("samples_summary.py", data + "/SdfSamples/test/plants/a.npz");
@@ -155,6 +158,7 @@ TEST(PreprocessCli, RotationsAndTheOutputSplit) {
                          src.dir.file("out.json") + kSmall);
     ASSERT_EQ(r.exitCode, 0) << r.err;
     EXPECT_EQ(treeFiles(data), (std::vector<std::string>{
+                                   ".datasources.json",
                                    "NormalizationParameters/corn50/plants/a_rot00.npz",
                                    "NormalizationParameters/corn50/plants/a_rot01.npz",
                                    "SdfSamples/corn50/plants/a_rot00.npz",
@@ -163,6 +167,15 @@ TEST(PreprocessCli, RotationsAndTheOutputSplit) {
                                    "SurfaceSamples/corn50/plants/a_rot01.ply"}));
     EXPECT_EQ(nlohmann::json::parse(readText(src.dir.file("out.json"))),
               nlohmann::json::parse(R"({"corn50": {"plants": ["a_rot00", "a_rot01"]}})"));
+    // --name is the dataset DeepSDF's map records
+    EXPECT_TRUE(nlohmann::json::parse(readText(data + "/.datasources.json")).contains("corn50"));
+    // a second source under the same name is refused, as DeepSDF does
+    Source other;
+    const std::string split2 = other.split("s.json", R"({"corn": {"plants": ["a"]}})");
+    RunResult clash = runCli("preprocess -q --source " + other.root + " --split " + split2 +
+                             " --data-dir " + data + " --name corn50" + kSmall);
+    EXPECT_NE(clash.exitCode, 0);
+    EXPECT_NE(clash.err.find("already comes from"), std::string::npos) << clash.err;
 }
 
 // --- sharding -----------------------------------------------------------------------

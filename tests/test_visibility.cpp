@@ -89,6 +89,31 @@ TEST(ViewHull, CullingBeforeQhullChangesNothing) {
     EXPECT_GT(culled, 100000u);  // it must actually cull
 }
 
+TEST(ViewHull, LikelyVerticesChangeNothing) {
+    // VisibilityModel hands each sign hull the points its surface hull (a
+    // larger radius) saw; any set, good or bad, must give the same hull.
+    PointCloud cloud = torusCloud(20000, 0.7, 0.25);
+    std::mt19937 rng(10);
+    std::normal_distribution<double> noise(0, 0.01);
+    for (Vec3& p : cloud) p += Vec3(noise(rng), noise(rng), noise(rng));
+    const PointCloud queries = randomInBox(5000, 1.2, 11);
+    int reused = 0;
+    for (const Vec3& c : fibonacciSphere(4, 2.0)) {
+        const double R = 3.0 * 10.0;
+        const ViewHull plain(cloud, c, R, true, false);
+        std::vector<int> wider = ViewHull(cloud, c, 3.0 * 100.0, false).visibleIndices();
+        std::vector<int> some(wider.begin(), wider.begin() + wider.size() / 3);
+        std::vector<int> none;
+        for (const std::vector<int>* likely : {&wider, &some, &none}) {
+            const ViewHull shared(cloud, c, R, true, true, likely);
+            ASSERT_EQ(shared.visibleIndices(), plain.visibleIndices());
+            for (const Vec3& x : queries) ASSERT_EQ(shared.sees(x), plain.sees(x)) << x.transpose();
+            reused += likely == &wider && shared.culledPoints() == cloud.size() - wider.size();
+        }
+    }
+    EXPECT_GT(reused, 0);  // the one-Qhull path must be taken too
+}
+
 TEST(ViewHull, SeesTheNearHemisphereOfASphere) {
     const PointCloud cloud = fibonacciSphere(4000, 1.0);
     const Vec3 c(0, 0, 2);

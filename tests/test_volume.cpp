@@ -20,9 +20,9 @@ namespace {
 // covering radius h. For x at distance t from the sphere, t <= dist(x) <=
 // sqrt(t^2 + h^2) <= t + h, so |f - (t - eps)| <= h where the sign is right.
 double coveringRadius(const PointCloud& samples, const PointCloud& probes) {
-    PointDistance d(samples);
+    const PlaneDistance d(samples);
     double h = 0;
-    for (const Vec3& p : probes) h = std::max(h, d(p));
+    for (const Vec3& p : probes) h = std::max(h, d.pointDistance(p));
     return h;
 }
 

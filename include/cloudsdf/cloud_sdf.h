@@ -8,7 +8,6 @@
 //     double f = sdf(Vec3(0.1, 0.2, 0.0));     // normalized units
 //
 #include "cloudsdf/cloud.h"
-#include "cloudsdf/distance.h"
 #include "cloudsdf/filter.h"
 #include "cloudsdf/normalize.h"
 #include "cloudsdf/plane_distance.h"
@@ -56,6 +55,10 @@ public:
     }
     /// dist(x): eq. (3), or its plane-corrected form (settings().distance)
     double distance(const Vec3& x) const { return distance_(x); }
+    /// The same, with `nearest` as in PlaneDistance: on entry a bound on the
+    /// distance to the nearest surface point (<= 0: none), on return that
+    /// distance. Coherent queries (neighbouring voxels) run faster with it.
+    double distance(const Vec3& x, double& nearest) const { return distance_(x, nearest); }
     /// eq. (3) exactly, whatever the mode
     double pointDistance(const Vec3& x) const { return distance_.pointDistance(x); }
     /// distance(x) >= pointDistance(x) - distanceSlack() everywhere: lets

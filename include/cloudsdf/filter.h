@@ -9,8 +9,15 @@
 namespace cloudsdf {
 
 struct OutlierFilterSettings {
-    int neighbors = 50;             ///< k of the k-nearest-neighbour mean {50}
-    double stddevMultiplier = 1.0;  ///< threshold in standard deviations {1.0}
+    int neighbors = 10;             ///< k of the k-nearest-neighbour mean {10}
+    double stddevMultiplier = 3.0;  ///< threshold in standard deviations {3.0}
+    // Both chosen by measurement (docs/parameters.md): 50 and 1.0, PCL's
+    // tutorial values, remove the upper 12-16% of every outlier-free cloud.
+
+    /// Who computes it. Both give the same inliers; PclClass is
+    /// pcl::StatisticalOutlierRemoval itself (one thread), Parallel the same
+    /// statistic with PCL's kd-tree searched from all TBB threads {Parallel}
+    enum class Implementation { Parallel, PclClass } implementation = Implementation::Parallel;
 };
 
 /// Returns the inliers of `points`, in their original order. Clouds with no

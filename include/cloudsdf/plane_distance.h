@@ -72,8 +72,13 @@ public:
 
     /// The blended distance described above, >= 0, never more than eq. (3).
     double operator()(const Vec3& x) const;
-    /// eq. (3): distance to the nearest point.
-    double pointDistance(const Vec3& x) const;
+    /// The same, faster for coherent queries. `nearest`, on entry: an upper
+    /// bound on the distance from x to its nearest point (<= 0: none), which
+    /// prunes the search (the last answer plus the step taken is one, by the
+    /// triangle inequality); on return: that distance, eq. (3).
+    double operator()(const Vec3& x, double& nearest) const;
+    /// eq. (3): distance to the nearest point. `bound` as `nearest` above.
+    double pointDistance(const Vec3& x, double bound = 0) const;
 
     const PointCloud& points() const;
     /// Unit normals of the fitted planes, unoriented (#P_s).
@@ -99,6 +104,11 @@ public:
                     const PlaneDistanceSettings& settings = {});
     double operator()(const Vec3& x) const {
         return mode_ == DistanceMode::Plane ? (*plane_)(x) : plane_->pointDistance(x);
+    }
+    /// `nearest` in/out as in PlaneDistance::operator()(x, nearest).
+    double operator()(const Vec3& x, double& nearest) const {
+        if (mode_ == DistanceMode::Plane) return (*plane_)(x, nearest);
+        return nearest = plane_->pointDistance(x, nearest);
     }
     /// eq. (3) whatever the mode: 1-Lipschitz, for conservative culling
     /// (dist(x) >= pointDistance(x) - cover * h, and equal beyond blendEnd * h).

@@ -86,6 +86,9 @@ public:
     /// With the zero-level mesh passed in (normalized units).
     /// @throw InputError no "sdf" grid or a mesh without area
     SdfSampler(const SdfVolume& volume, TriangleMesh surface);
+    /// The sampler keeps a reference to the volume: a temporary would dangle.
+    explicit SdfSampler(SdfVolume&&, openvdb::util::NullInterrupter* = nullptr) = delete;
+    SdfSampler(SdfVolume&&, TriangleMesh) = delete;
     ~SdfSampler();
     SdfSampler(SdfSampler&&) noexcept;
 

@@ -39,10 +39,16 @@ public:
     ///                wanted (surface selection): skips the facet grid
     /// @param cull    drop points provably inside the hull of a subset before
     ///                Qhull runs (exact; same hull, less work) {true}
+    /// @param likelyVertices  indices of points expected to be the hull's
+    ///                vertices (those seen from C at a larger radius), culled
+    ///                against instead of the default subset: the hull is the
+    ///                same whatever they are, and when no other point lies
+    ///                outside their hull, Qhull runs once, on them only {none}
     /// @throw ValueError radius not larger than every |p - C|
     /// @throw InputError Qhull failed for a reason other than a flat input
     ViewHull(const PointCloud& points, const Vec3& view, double radius,
-             bool keepQueryStructure = true, bool cull = true);
+             bool keepQueryStructure = true, bool cull = true,
+             const std::vector<int>* likelyVertices = nullptr);
 
     /// Indices into `points` of the points visible from C (hull vertices).
     /// In increasing order.
@@ -67,8 +73,14 @@ public:
 private:
     struct Plane { double n[3]; double d; };          // n.y + d <= 0 inside
     struct Triangle2 { double u[3], v[3]; };          // gnomonic projection
+    /// A far facet as sees() tests it: its plane, and its projection as three
+    /// edge functions a u + b v + c, scaled so that inside is >= 0 and the
+    /// slack is relative to the triangle's size. One cache-friendly record.
+    struct FarFacet { double a[3], b[3], c[3]; Plane plane; };
 
     Vec3 flip(const Vec3& x) const;                   // relative to C
+    bool seesFlipped(const Vec3& y) const;            // y = flip(x)
+    void buildInnerRadii(const std::vector<Triangle2>& tris, double extent);
     bool insidePlane(const Plane& p, const Vec3& y) const;
 
     Vec3 view_;
@@ -78,14 +90,15 @@ private:
     std::vector<int> visible_;
     Vec3 e0_, e1_, e2_;            // view frame, e0 towards the origin
     std::vector<Plane> planes_;    // every hull facet
-    // far facets (not incident to C): plane index and projected triangle
-    std::vector<int> farPlane_;
-    std::vector<Triangle2> farTri_;
+    std::vector<FarFacet> far_;    // facets not incident to C
     // uniform grid over the projected far facets, CSR layout
     double u0_ = 0, v0_ = 0, cellInv_ = 1;
     int gridN_ = 0;
     std::vector<std::uint32_t> cellStart_;
     std::vector<std::uint32_t> cellFacets_;
+    // per cell: |y|^2 below this is inside the hull without a facet test
+    // (-1 where the cell is not wholly inside the projected far facets)
+    std::vector<double> cellInner2_;
 };
 
 struct VisibilitySettings {
@@ -95,8 +108,8 @@ struct VisibilitySettings {
     /// that will be queried). See docs/parameters.md for the measurement. {1}
     double gammaSign = 1.0;
     /// Surface-selection radius: R = 10^gammaSurface * max |p - C| over the
-    /// cloud. See docs/parameters.md. {2}
-    double gammaSurface = 2.0;
+    /// cloud. See docs/parameters.md. {1.5}
+    double gammaSurface = 1.5;
 };
 
 /// The k sign hulls of eq. (2) and the surface subset P_s (METHOD.md, 5).

@@ -1,5 +1,6 @@
-// Stage 1: noise removal with PCL's StatisticalOutlierRemoval, as in the
-// paper. PCL works in float; the decision (inlier or not) is taken on the
+// Stage 1: noise removal with PCL's statistical outlier removal, as in the
+// paper: PCL's class, or its statistic computed with PCL's kd-tree on all
+// cores (the default; the same inliers). PCL works in float; the decision (inlier or not) is taken on the
 // float copy, but the points returned are the caller's doubles, picked by
 // index, so filtering never costs precision.
 #include "cloudsdf/filter.h"
@@ -8,14 +9,67 @@
 #include "quiet_pcl.h"
 
 #include <pcl/filters/statistical_outlier_removal.h>
+#include <pcl/search/kdtree.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
 #include <string>
 
 namespace cloudsdf {
+
+namespace {
+
+// pcl::StatisticalOutlierRemoval<PointXYZ>::applyFilterIndices (PCL 1.13),
+// statement for statement, with the k-nearest-neighbour searches (all of its
+// cost) spread over TBB threads: the same kd-tree (pcl::search::KdTree,
+// unsorted, as PCL builds it), the same float and double arithmetic in the
+// same order, so the same inliers (tests/test_filter.cpp compares).
+pcl::Indices parallelOutlierRemoval(const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud,
+                                    const OutlierFilterSettings& settings) {
+    pcl::search::KdTree<pcl::PointXYZ> searcher(false);
+    searcher.setInputCloud(cloud);
+    const int n = int(cloud->size());
+    const int searcherK = settings.neighbors + 1;  // the query finds itself
+    std::vector<float> distances(n);
+    std::vector<char> valid(n, 0);
+    tbb::parallel_for(tbb::blocked_range<int>(0, n, 512), [&](const tbb::blocked_range<int>& range) {
+        pcl::Indices nnIndices(searcherK);
+        std::vector<float> nnDists(searcherK);
+        for (int i = range.begin(); i != range.end(); ++i) {
+            if (searcher.nearestKSearch(i, searcherK, nnIndices, nnDists) == 0) {
+                distances[i] = 0.0f;
+                continue;
+            }
+            double distSum = 0.0;
+            for (int k = 1; k < searcherK; ++k) distSum += std::sqrt(nnDists[k]);
+            distances[i] = static_cast<float>(distSum / settings.neighbors);
+            valid[i] = 1;
+        }
+    });
+    int validDistances = 0;
+    for (char v : valid) validDistances += v;
+    double sum = 0, sqSum = 0;
+    for (const float& distance : distances) {
+        sum += distance;
+        sqSum += distance * distance;  // a float product, as in PCL
+    }
+    const double mean = sum / static_cast<double>(validDistances);
+    const double variance = (sqSum - sum * sum / static_cast<double>(validDistances)) /
+                            (static_cast<double>(validDistances) - 1);
+    const double threshold = mean + settings.stddevMultiplier * std::sqrt(variance);
+    pcl::Indices kept;
+    kept.reserve(n);
+    for (int i = 0; i < n; ++i)
+        if (!(distances[i] > threshold)) kept.push_back(i);
+    return kept;
+}
+
+}  // namespace
 
 PointCloud removeStatisticalOutliers(const PointCloud& points,
                                      const OutlierFilterSettings& settings) {
@@ -41,12 +95,16 @@ PointCloud removeStatisticalOutliers(const PointCloud& points,
     }
 
     const detail::QuietPcl quiet;
-    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
-    sor.setInputCloud(cloud);
-    sor.setMeanK(settings.neighbors);
-    sor.setStddevMulThresh(settings.stddevMultiplier);
     pcl::Indices kept;
-    sor.filter(kept);
+    if (settings.implementation == OutlierFilterSettings::Implementation::PclClass) {
+        pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
+        sor.setInputCloud(cloud);
+        sor.setMeanK(settings.neighbors);
+        sor.setStddevMulThresh(settings.stddevMultiplier);
+        sor.filter(kept);
+    } else {
+        kept = parallelOutlierRemoval(cloud, settings);
+    }
     // PCL visits the input in order, so this is already sorted; the sort only
     // makes "original order" independent of that implementation detail.
     std::sort(kept.begin(), kept.end());

@@ -1,10 +1,15 @@
 // cloudsdf-bench: times `convert` phase by phase on a real cloud and prints a
-// table (read, filter, HPR, voxels, write; band voxels; peak memory). Each
-// configuration runs in a child process so its peak memory is its own.
+// table (read, filter, HPR, voxels, write; band voxels; peak memory), then
+// the stages that read its 256^3 volume: `sample` (500,000 DeepSDF samples
+// and the .npz), `mesh` (+ .ply) and `area`. Each run is a child process so
+// its peak memory and CPU time are its own.
 //
 //     build/cloudsdf-bench [--cloud ../shared/data/corn50/10.ply]
 //                          [--resolutions 128,256,512] [--repeat 3]
 #include <cloudsdf/io.h>
+#include <cloudsdf/measure.h>
+#include <cloudsdf/mesh.h>
+#include <cloudsdf/sample.h>
 #include <cloudsdf/volume.h>
 
 #include <CLI/CLI.hpp>
@@ -13,6 +18,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <string>
 #include <sys/resource.h>
@@ -67,6 +73,98 @@ Row runOnce(const std::string& cloudPath, int resolution, const std::string& out
     return r;
 }
 
+struct Timed {
+    double wall = 0, cpu = 0, peakMiB = 0;
+};
+
+/// Runs `work` in a child process `repeat` times: median wall, its CPU, the
+/// largest peak memory. Empty on failure.
+std::vector<Timed> timeInChild(const std::function<void()>& work, int repeat) {
+    std::vector<Timed> runs;
+    for (int k = 0; k < repeat; ++k) {
+        int fd[2];
+        if (pipe(fd) != 0) return {};
+        const pid_t pid = fork();
+        if (pid == 0) {
+            close(fd[0]);
+            openvdb::initialize();
+            double wall = 0;
+            try {
+                const auto t0 = Clock::now();
+                work();
+                wall = std::chrono::duration<double>(Clock::now() - t0).count();
+            } catch (const std::exception& e) {
+                std::fprintf(stderr, "error: %s\n", e.what());
+                _exit(1);
+            }
+            if (write(fd[1], &wall, sizeof wall) != sizeof wall) _exit(1);
+            _exit(0);
+        }
+        close(fd[1]);
+        Timed t;
+        const bool ok = read(fd[0], &t.wall, sizeof t.wall) == sizeof t.wall;
+        close(fd[0]);
+        int status = 0;
+        rusage usage{};
+        wait4(pid, &status, 0, &usage);
+        if (!ok || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+            if (WIFSIGNALED(status)) std::fprintf(stderr, "error: the timed child died of signal %d\n", WTERMSIG(status));
+            return {};
+        }
+        t.cpu = usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
+                1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+        t.peakMiB = usage.ru_maxrss / 1024.0;
+        runs.push_back(t);
+    }
+    return runs;
+}
+
+Timed median(std::vector<Timed> runs) {
+    std::sort(runs.begin(), runs.end(), [](const Timed& a, const Timed& b) { return a.wall < b.wall; });
+    Timed m = runs[runs.size() / 2];
+    for (const Timed& r : runs) m.peakMiB = std::max(m.peakMiB, r.peakMiB);
+    return m;
+}
+
+/// The second table: the stages that start from a .vdb. Every stage
+/// includes reading the volume, as the subcommand does.
+int benchDownstream(const std::string& cloudPath, int repeat, const VisibilitySettings& visibility) {
+    const std::string dir = "/tmp/cloudsdf-bench-" + std::to_string(getpid());
+    const std::string vdb = dir + ".vdb";
+    const auto convert = timeInChild([&] {
+        ConvertSettings s;
+        s.sdf.visibility = visibility;
+        writeVolume(vdb, convertCloud(readCloud(cloudPath), s));
+    }, 1);
+    if (convert.empty()) return 1;
+    struct Stage { const char* name; std::function<void()> work; };
+    const std::vector<Stage> stages{
+        {"sample 500k + npz", [&] {
+             const SdfVolume volume = readVolume(vdb);  // the sampler keeps a reference
+             const SdfSampler sampler(volume);
+             writeSampleFiles(sampler, SampleSettings{}, {dir + ".npz", "", ""});
+         }},
+        {"mesh + ply", [&] { writeMesh(dir + ".ply", extractMesh(readVolume(vdb))); }},
+        {"area", [&] { measureVolume(readVolume(vdb)); }},
+        {"mesh + area", [&] {
+             const SdfVolume v = readVolume(vdb);
+             writeMesh(dir + ".ply", extractMesh(v));
+             measureVolume(v);
+         }},
+    };
+    std::printf("\nstages reading the 256^3 volume of %s (each includes reading the .vdb), median of %d runs\n",
+                cloudPath.c_str(), repeat);
+    std::printf("%-20s %8s %8s %9s\n", "stage", "wall", "cpu", "peak MiB");
+    for (const Stage& st : stages) {
+        const auto runs = timeInChild(st.work, repeat);
+        if (runs.empty()) return 1;
+        const Timed m = median(runs);
+        std::printf("%-20s %8.3f %8.3f %9.0f\n", st.name, m.wall, m.cpu, m.peakMiB);
+    }
+    for (const char* ext : {".vdb", ".npz", ".ply"}) std::remove((dir + ext).c_str());
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -80,6 +178,8 @@ int main(int argc, char** argv) {
     app.add_option("--repeat", repeat, "runs per resolution; the median is printed")->capture_default_str();
     app.add_option("--gamma-sign", visibility.gammaSign, "sign-test HPR gamma")->capture_default_str();
     app.add_option("--gamma-surface", visibility.gammaSurface, "surface HPR gamma")->capture_default_str();
+    bool skipDownstream = false;
+    app.add_flag("--skip-downstream", skipDownstream, "time convert only (no sample / mesh / area table)");
     CLI11_PARSE(app, argc, argv);
 
     std::printf("cloud %s, %d views, eps 0.02, gamma sign %.2f, gamma surface %.2f, %u hardware threads, "
@@ -127,5 +227,6 @@ int main(int argc, char** argv) {
                     m.filter, m.hpr, m.index, m.voxels, m.write, m.total, m.cpu, m.bandVoxels, m.surface,
                     peakKiB / 1024.0);
     }
-    return 0;
+    std::fflush(stdout);
+    return skipDownstream ? 0 : benchDownstream(cloudPath, repeat, visibility);
 }
