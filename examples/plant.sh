@@ -10,10 +10,9 @@ out="${OUT:-$here/out}"
 mkdir -p "$out"
 
 "$bin" synth plant -o "$out/plant.ply" --truth "$out/plant_truth.json" --leaves 8 --seed 0
-# The synthetic cloud has no outliers, and statistical outlier removal (on by
-# default for real scans) trims leaf tips and edges: on this plant it costs
-# about 20% of the leaf area (docs/area.md). So it is off here.
-"$bin" convert "$out/plant.ply" -o "$out/plant.vdb" --no-filter
+# Convert with the defaults a scan gets: outlier filter on (10 neighbours,
+# 3 standard deviations: nearly free on a clean cloud, docs/parameters.md).
+"$bin" convert "$out/plant.ply" -o "$out/plant.vdb"
 "$bin" info "$out/plant.vdb"
 "$bin" sample "$out/plant.vdb" -o "$out/plant.npz" --seed 0
 "$bin" mesh "$out/plant.vdb" -o "$out/plant_mesh.ply"

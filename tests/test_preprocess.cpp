@@ -295,3 +295,50 @@ TEST(PreprocessCli, BadInputOneErrorLine) {
         EXPECT_FALSE(fs::exists(data)) << args;
     }
 }
+
+// --- Ctrl-C --------------------------------------------------------------------------
+
+TEST(PreprocessCli, CtrlCLeavesNoPartialFileAndARerunResumes) {
+    ScratchDir dir;
+    const std::string root = dir.file("scans");
+    fs::create_directories(root + "/plants");
+    nlohmann::json split;
+    const int shapes = 16;  // 0.2-0.5 s each at the settings below: the signal lands mid-run
+    for (int i = 0; i < shapes; ++i) {
+        const std::string name = "s" + std::to_string(i);
+        writeCloudPly(root + "/plants/" + name + ".ply",
+                      ellipsoid(10000, Vec3(i, 0, 0), Vec3(1, 0.5 + 0.02 * i, 0.4)));
+        split["ds"]["plants"].push_back(name);
+    }
+    writeText(dir.file("split.json"), split.dump());
+    const std::string data = dir.file("data");
+    const std::string args = " preprocess -q --source " + root + " --split " + dir.file("split.json") +
+                             " --data-dir " + data + " --resolution 64 --count 20000 --surface-count 1000";
+    // SIGINT after 1.5 s, as a terminal's Ctrl-C would send it
+    const RunResult cut = run("timeout --preserve-status -s INT 1.5 " + std::string(CLOUDSDF_CLI) + args);
+    ASSERT_EQ(cut.exitCode, 130) << "not interrupted mid-run (too fast?): " << cut.out << cut.err;
+    EXPECT_NE(cut.err.find("interrupted"), std::string::npos) << cut.err;
+    // nothing half-written: no temporaries, and every sample file numpy can read
+    std::size_t finished = 0;
+    for (const std::string& f : treeFiles(data)) {
+        const std::string name = fs::path(f).filename().string();
+        EXPECT_TRUE(name == ".datasources.json" || name[0] != '.') << "temporary left: " << f;
+        EXPECT_EQ(name.find(".tmp"), std::string::npos) << "temporary left: " << f;
+        if (fs::path(f).extension() == ".npz" && f.rfind("SdfSamples/", 0) == 0) {
+            ++finished;
+            const auto s = python("samples_summary.py", data + "/" + f);
+            EXPECT_EQ(s["count"], 20000) << f;
+        }
+    }
+    EXPECT_LT(finished, std::size_t(shapes));
+    // the rerun does only what is missing
+    const RunResult again = runCli(args.substr(1) + " --jobs 2");
+    ASSERT_EQ(again.exitCode, 0) << again.err;
+    std::size_t complete = 0;
+    for (const std::string& f : treeFiles(data))
+        complete += fs::path(f).extension() == ".npz" && f.rfind("SdfSamples/", 0) == 0;
+    EXPECT_EQ(complete, std::size_t(shapes));
+    const RunResult third = runCli(args.substr(1));
+    ASSERT_EQ(third.exitCode, 0) << third.err;
+    EXPECT_NE(third.out.find("0 done, " + std::to_string(shapes) + " skipped"), std::string::npos) << third.out;
+}

@@ -41,8 +41,8 @@ def main():
     ap.add_argument("cloudsdf")
     ap.add_argument("workdir")
     ap.add_argument("--resolutions", type=int, nargs="+", default=[256, 512])
-    ap.add_argument("--convert-args", default="--no-filter",
-                    help="extra convert options (default: --no-filter, see docs/area.md)")
+    ap.add_argument("--convert-args", default="",
+                    help="extra convert options (default: none, the convert defaults)")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json")
     a = ap.parse_args()
