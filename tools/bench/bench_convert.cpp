@@ -139,6 +139,7 @@ int benchDownstream(const std::string& cloudPath, int repeat, const VisibilitySe
     if (convert.empty()) return 1;
     struct Stage { const char* name; std::function<void()> work; };
     const std::vector<Stage> stages{
+        {"read .vdb", [&] { readVolume(vdb); }},
         {"sample 500k + npz", [&] {
              const SdfVolume volume = readVolume(vdb);  // the sampler keeps a reference
              const SdfSampler sampler(volume);
