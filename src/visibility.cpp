@@ -18,6 +18,7 @@ extern "C" {
 #include <cstring>
 #include <iterator>
 #include <memory>
+#include <unistd.h>
 
 namespace cloudsdf {
 
@@ -405,6 +406,12 @@ bool ViewHull::seesFlipped(const Vec3& y) const {
     return true;  // the ray from C misses every far facet: outside the cone
 }
 
+std::size_t ViewHull::memoryBytes() const {
+    return planes_.capacity() * sizeof(Plane) + far_.capacity() * sizeof(FarFacet) +
+           cellStart_.capacity() * sizeof(std::uint32_t) + cellFacets_.capacity() * sizeof(std::uint32_t) +
+           cellInner2_.capacity() * sizeof(double) + visible_.capacity() * sizeof(int);
+}
+
 bool ViewHull::seesBruteForce(const Vec3& x) const {
     if (flat_ || planes_.empty()) return true;
     const Vec3 y = flip(x);
@@ -442,8 +449,12 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
     // hull's likely vertices and usually its only Qhull input (exact either
     // way; see ViewHull).
     std::atomic<int> finished{0};
+    const double budget = s.memoryBudget > 0 ? s.memoryBudget
+                                             : 0.5 * double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGESIZE));
+    std::atomic<std::size_t> held{0}, visibleSum{0};
+    std::atomic<bool> overBudget{false};
     tbb::parallel_for(0, k, [&](int v) {
-        if (interrupter && interrupter->wasInterrupted(100 * finished / k)) return;
+        if (overBudget || (interrupter && interrupter->wasInterrupted(100 * finished / k))) return;
         const Vec3& c = views_[v];
         double far = 0;
         for (const Vec3& p : points) far = std::max(far, (p - c).norm());
@@ -454,8 +465,25 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
         const bool nested = s.gammaSign <= s.gammaSurface;
         signHulls[v] = std::make_unique<ViewHull>(points, c, signR[v], true, true,
                                                   nested ? &surfaceVisible[v] : nullptr);
+        visibleSum += signHulls[v]->visibleIndices().size();
+        if (double(held += signHulls[v]->memoryBytes()) > budget) overBudget = true;
         ++finished;
     });
+    if (overBudget) {
+        // what all k would hold, from the ones built
+        const double perView = double(held) / std::max(1, int(finished));
+        auto gib = [](double bytes) {
+            char text[32];
+            std::snprintf(text, sizeof text, "%.2f GiB", bytes / double(1 << 30));
+            return std::string(text);
+        };
+        throw InputError("exact hidden point removal would hold about " + gib(perView * k) +
+                         " of hulls (limit " + gib(budget) + "): about " +
+                         std::to_string(visibleSum / std::max(1, int(finished))) + " of " +
+                         std::to_string(points.size()) +
+                         " points are visible from each view, as on a noise-free sheet; "
+                         "subsample the cloud, add noise, or use fewer views");
+    }
     if (interrupter) {
         const bool stop = interrupter->wasInterrupted(100);
         interrupter->end();

@@ -186,6 +186,28 @@ TEST(VisibilityModel, SurfaceSubsetDropsPointsBuriedInAThickShell) {
     EXPECT_GT(model.surfaceIndices().size(), 2900u);
 }
 
+TEST(VisibilityModel, ANoiseFreeSheetOverTheMemoryBudgetFailsClearly) {
+    // Every point of a flat sample is a hull vertex from every view off its
+    // plane, so the sign hulls hold ~2n facets each: a large enough sheet
+    // must fail with a clear error, not exhaust memory.
+    PointCloud disk;
+    for (const Vec3& p : fibonacciSphere(10000, 1.0))
+        if (p.z() > 0) disk.emplace_back(p.x(), p.y(), 0.0);
+    VisibilitySettings s;
+    s.memoryBudget = 4e6;  // bytes; one hull of this disk holds about 1.5 MB
+    try {
+        VisibilityModel model(disk, s, 1.8);
+        FAIL() << "no error";
+    } catch (const InputError& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find("visible from each view"), std::string::npos) << what;
+        EXPECT_NE(what.find("GiB"), std::string::npos) << what;
+    }
+    s.memoryBudget = 0;  // the default, half the physical memory: fine
+    const VisibilityModel model(disk, s, 1.8);
+    EXPECT_EQ(model.sign(Vec3(0, 0, 0.1)), 1);
+}
+
 TEST(VisibilityModel, RejectsBadSettings) {
     const PointCloud cloud = fibonacciSphere(100, 1.0);
     VisibilitySettings s;

@@ -67,6 +67,8 @@ public:
     /// interior, every point lies on it, and every query is visible.
     bool flat() const { return flat_; }
     std::size_t facetCount() const { return planes_.size(); }
+    /// Bytes this hull holds for its queries (its facets and their grid).
+    std::size_t memoryBytes() const;
     /// How many input points were culled before Qhull ran (see .cpp).
     std::size_t culledPoints() const { return culled_; }
 
@@ -110,6 +112,10 @@ struct VisibilitySettings {
     /// Surface-selection radius: R = 10^gammaSurface * max |p - C| over the
     /// cloud. See docs/parameters.md. {1.5}
     double gammaSurface = 1.5;
+    /// Bytes the k sign hulls may hold together {0: half the physical
+    /// memory}. Beyond it the model throws instead of exhausting memory:
+    /// on a noise-free sheet every point is a hull vertex from every view.
+    double memoryBudget = 0;
 };
 
 /// The k sign hulls of eq. (2) and the surface subset P_s (METHOD.md, 5).
