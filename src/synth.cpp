@@ -72,6 +72,18 @@ void addNoise(PointCloud& points, double sigma, Random& rng) {
     for (Vec3& p : points) p += sigma * Vec3(rng.normal(), rng.normal(), rng.normal());
 }
 
+// A one-part shape's cloud: round(density * area) draws of `point`, then
+// the noise, all from one stream seeded with settings.seed.
+template <class Draw>
+PointCloud sampleOnePart(const SampleSettings& s, double area, Draw point) {
+    checkSampling(s, area);
+    Random rng(s.seed);
+    PointCloud pts(countFor(s.density, area));
+    for (Vec3& p : pts) p = point(rng);
+    addNoise(pts, s.noise, rng);
+    return pts;
+}
+
 void checkPositive(double v, const char* what) {
     if (!(v > 0) || !std::isfinite(v))
         throw ValueError(std::string(what) + " must be positive, got " + std::to_string(v));
@@ -134,17 +146,11 @@ public:
         return t;
     }
     PointCloud sample(const SampleSettings& s) const override {
-        const double area = truth().area;
-        checkSampling(s, area);
-        Random rng(s.seed);
-        PointCloud pts(countFor(s.density, area));
-        for (Vec3& p : pts) {
+        return sampleOnePart(s, truth().area, [this](Random& rng) {
             const double z = rng.uniform(-1, 1), phi = rng.uniform(0, 2 * kPi);
             const double rho = std::sqrt(std::max(0.0, 1 - z * z));
-            p = r_ * Vec3(rho * std::cos(phi), rho * std::sin(phi), z);
-        }
-        addNoise(pts, s.noise, rng);
-        return pts;
+            return Vec3(r_ * Vec3(rho * std::cos(phi), rho * std::sin(phi), z));
+        });
     }
     double distance(const Vec3& x) const override { return x.norm() - r_; }
     std::pair<Vec3, Vec3> bounds() const override {
@@ -170,20 +176,14 @@ public:
         return t;
     }
     PointCloud sample(const SampleSettings& s) const override {
-        const double area = truth().area;
-        checkSampling(s, area);
-        Random rng(s.seed);
-        PointCloud pts(countFor(s.density, area));
-        for (Vec3& p : pts) {
+        return sampleOnePart(s, truth().area, [this](Random& rng) {
             double theta;
             do theta = rng.uniform(0, 2 * kPi);  // area element (R + r cos theta)
             while (rng.uniform() * (R_ + r_) > R_ + r_ * std::cos(theta));
             const double phi = rng.uniform(0, 2 * kPi);
             const double rho = R_ + r_ * std::cos(theta);
-            p = Vec3(rho * std::cos(phi), rho * std::sin(phi), r_ * std::sin(theta));
-        }
-        addNoise(pts, s.noise, rng);
-        return pts;
+            return Vec3(rho * std::cos(phi), rho * std::sin(phi), r_ * std::sin(theta));
+        });
     }
     double distance(const Vec3& x) const override {
         return std::hypot(std::hypot(x[0], x[1]) - R_, x[2]) - r_;
@@ -207,16 +207,10 @@ public:
         return t;
     }
     PointCloud sample(const SampleSettings& s) const override {
-        const double area = truth().area;
-        checkSampling(s, area);
-        Random rng(s.seed);
-        PointCloud pts(countFor(s.density, area));
-        for (Vec3& p : pts) {
+        return sampleOnePart(s, truth().area, [this](Random& rng) {
             const double rho = r_ * std::sqrt(rng.uniform()), phi = rng.uniform(0, 2 * kPi);
-            p = Vec3(rho * std::cos(phi), rho * std::sin(phi), 0.0);
-        }
-        addNoise(pts, s.noise, rng);
-        return pts;
+            return Vec3(rho * std::cos(phi), rho * std::sin(phi), 0.0);
+        });
     }
     double distance(const Vec3& x) const override {
         const double rho = std::hypot(x[0], x[1]);

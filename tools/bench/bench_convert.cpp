@@ -24,6 +24,7 @@
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <thread>
+#include <type_traits>
 #include <unistd.h>
 
 using namespace cloudsdf;
@@ -77,43 +78,54 @@ struct Timed {
     double wall = 0, cpu = 0, peakMiB = 0;
 };
 
-/// Runs `work` in a child process `repeat` times: median wall, its CPU, the
-/// largest peak memory. Empty on failure.
+/// Runs `work` in a forked child, so that its peak memory and CPU time are
+/// its own, and passes its result back through a pipe. `usage` gets the
+/// child's CPU seconds (all threads) and peak MiB. False on any failure.
+template <class Result>
+bool runInChild(const std::function<Result()>& work, Result& result, Timed& usage) {
+    static_assert(std::is_trivially_copyable_v<Result>, "the result crosses a pipe as bytes");
+    int fd[2];
+    if (pipe(fd) != 0) return false;
+    const pid_t pid = fork();
+    if (pid == 0) {
+        close(fd[0]);
+        openvdb::initialize();
+        Result r{};
+        try {
+            r = work();
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "error: %s\n", e.what());
+            _exit(1);
+        }
+        if (write(fd[1], &r, sizeof r) != sizeof r) _exit(1);
+        _exit(0);
+    }
+    close(fd[1]);
+    const bool ok = read(fd[0], &result, sizeof result) == sizeof result;
+    close(fd[0]);
+    int status = 0;
+    rusage ru{};
+    wait4(pid, &status, 0, &ru);
+    if (!ok || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+        if (WIFSIGNALED(status)) std::fprintf(stderr, "error: the timed child died of signal %d\n", WTERMSIG(status));
+        return false;
+    }
+    usage.cpu = ru.ru_utime.tv_sec + ru.ru_stime.tv_sec + 1e-6 * (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+    usage.peakMiB = ru.ru_maxrss / 1024.0;
+    return true;
+}
+
+/// `work` timed in a child process, `repeat` times. Empty on failure.
 std::vector<Timed> timeInChild(const std::function<void()>& work, int repeat) {
     std::vector<Timed> runs;
     for (int k = 0; k < repeat; ++k) {
-        int fd[2];
-        if (pipe(fd) != 0) return {};
-        const pid_t pid = fork();
-        if (pid == 0) {
-            close(fd[0]);
-            openvdb::initialize();
-            double wall = 0;
-            try {
-                const auto t0 = Clock::now();
-                work();
-                wall = std::chrono::duration<double>(Clock::now() - t0).count();
-            } catch (const std::exception& e) {
-                std::fprintf(stderr, "error: %s\n", e.what());
-                _exit(1);
-            }
-            if (write(fd[1], &wall, sizeof wall) != sizeof wall) _exit(1);
-            _exit(0);
-        }
-        close(fd[1]);
         Timed t;
-        const bool ok = read(fd[0], &t.wall, sizeof t.wall) == sizeof t.wall;
-        close(fd[0]);
-        int status = 0;
-        rusage usage{};
-        wait4(pid, &status, 0, &usage);
-        if (!ok || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-            if (WIFSIGNALED(status)) std::fprintf(stderr, "error: the timed child died of signal %d\n", WTERMSIG(status));
-            return {};
-        }
-        t.cpu = usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
-                1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
-        t.peakMiB = usage.ru_maxrss / 1024.0;
+        const std::function<double()> timed = [&] {
+            const auto t0 = Clock::now();
+            work();
+            return std::chrono::duration<double>(Clock::now() - t0).count();
+        };
+        if (!runInChild(timed, t.wall, t)) return {};
         runs.push_back(t);
     }
     return runs;
@@ -190,43 +202,24 @@ int main(int argc, char** argv) {
                 "index", "voxels", "write", "wall", "cpu", "band vox", "surface", "peak MiB");
     for (int res : resolutions) {
         std::vector<Row> rows;
-        long peakKiB = 0;
+        double peakMiB = 0;
+        const std::string out = "/tmp/cloudsdf-bench-" + std::to_string(getpid()) + ".vdb";
+        const std::function<Row()> convert = [&] { return runOnce(cloudPath, res, out, visibility); };
         for (int k = 0; k < repeat; ++k) {
-            int fd[2];
-            if (pipe(fd) != 0) return 1;
-            const pid_t pid = fork();
-            if (pid == 0) {
-                close(fd[0]);
-                openvdb::initialize();
-                Row r;
-                try {
-                    r = runOnce(cloudPath, res, "/tmp/cloudsdf-bench-" + std::to_string(getpid()) + ".vdb", visibility);
-                } catch (const std::exception& e) {
-                    std::fprintf(stderr, "error: %s\n", e.what());
-                    _exit(1);
-                }
-                std::remove(("/tmp/cloudsdf-bench-" + std::to_string(getpid()) + ".vdb").c_str());
-                if (write(fd[1], &r, sizeof r) != sizeof r) _exit(1);
-                _exit(0);
-            }
-            close(fd[1]);
             Row r;
-            const bool ok = read(fd[0], &r, sizeof r) == sizeof r;
-            close(fd[0]);
-            int status = 0;
-            rusage usage{};
-            wait4(pid, &status, 0, &usage);
-            if (!ok || !WIFEXITED(status) || WEXITSTATUS(status) != 0) return 1;
-            r.cpu = usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
-                    1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+            Timed usage;
+            const bool ok = runInChild(convert, r, usage);
+            std::remove(out.c_str());
+            if (!ok) return 1;
+            r.cpu = usage.cpu;
             rows.push_back(r);
-            peakKiB = std::max(peakKiB, usage.ru_maxrss);
+            peakMiB = std::max(peakMiB, usage.peakMiB);
         }
         std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.total < b.total; });
         const Row& m = rows[rows.size() / 2];
         std::printf("%6d %7.3f %7.3f %7.3f %7.3f %8.3f %7.3f %8.3f %8.3f %11.0f %9.0f %9.0f\n", res, m.read,
                     m.filter, m.hpr, m.index, m.voxels, m.write, m.total, m.cpu, m.bandVoxels, m.surface,
-                    peakKiB / 1024.0);
+                    peakMiB);
     }
     std::fflush(stdout);
     return skipDownstream ? 0 : benchDownstream(cloudPath, repeat, visibility);
