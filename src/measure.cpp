@@ -4,6 +4,7 @@
 
 #include "cloudsdf/error.h"
 #include "cloudsdf/volume.h"
+#include "point_area.h"
 
 #include <openvdb/tools/Interpolation.h>
 #include <openvdb/tools/LevelSetMeasure.h>
@@ -29,6 +30,10 @@ struct VertexInfo {
     double spread = 0;           // std. dev. of moved positions across the sheet, within eps
     bool thick = false;
 };
+
+// Points leaf area: the longest run (in eps) of f below the thick limit
+// along a point's normal that it needs to know (point_area.h grades up to it).
+constexpr double kPointDeepRunMax = 1.2;
 
 int findRoot(std::vector<int>& parent, int i) {
     while (parent[i] != i) {
@@ -170,6 +175,56 @@ double sheetNormals(std::vector<VertexInfo>& info, double radius) {
     return n ? sum / n : 0.0;
 }
 
+// Samples of the "sdf" grid at points in normalized units (one per thread).
+class GridProbe {
+public:
+    explicit GridProbe(const openvdb::FloatGrid& grid)
+        : acc_(grid.getConstAccessor()), xform_(grid.transform()), dx_(grid.voxelSize()[0]) {}
+    /// Triquadratic: its error on the tight (radius eps) rims of a slab is
+    /// O(dx^3) instead of trilinear's O(dx^2 / eps), which biased the moved
+    /// rim by ~0.05 voxel.
+    double fine(const Vec3& x) const {
+        return double(openvdb::tools::QuadraticSampler::sample(acc_, index(x)));
+    }
+    double coarse(const Vec3& x) const { return double(openvdb::tools::BoxSampler::sample(acc_, index(x))); }
+    /// Central differences of fine() over one voxel.
+    Vec3 gradient(const Vec3& x) const {
+        const openvdb::Vec3d p = index(x);
+        Vec3 g;
+        for (int k = 0; k < 3; ++k) {
+            openvdb::Vec3d a = p, b = p;
+            a[k] += 0.5;
+            b[k] -= 0.5;
+            g[k] = (double(openvdb::tools::QuadraticSampler::sample(acc_, a)) -
+                    double(openvdb::tools::QuadraticSampler::sample(acc_, b))) / dx_;
+        }
+        return g;
+    }
+    /// The least f (trilinear) at x + j step dir, j = 0 .. steps, stopping
+    /// once below `limit`.
+    /// The longest run of consecutive samples x + j step dir, j = 1 ..
+    /// steps, where f (trilinear) is below `limit`, stopping at `enough`.
+    int runBelowAlong(const Vec3& x, const Vec3& dir, int steps, double step, double limit, int enough) const {
+        int below = 0, longest = 0;
+        for (int j = 1; j <= steps && longest < enough; ++j) {
+            below = coarse(x + (j * step) * dir) < limit ? below + 1 : 0;
+            longest = std::max(longest, below);
+        }
+        return longest;
+    }
+    double minimumAlong(const Vec3& x, const Vec3& dir, int steps, double step, double limit) const {
+        double fmin = fine(x);
+        for (int j = 1; j <= steps && fmin >= limit; ++j) fmin = std::min(fmin, coarse(x + (j * step) * dir));
+        return fmin;
+    }
+
+private:
+    openvdb::Vec3d index(const Vec3& x) const { return xform_.worldToIndex(openvdb::Vec3d(x[0], x[1], x[2])); }
+    openvdb::FloatGrid::ConstAccessor acc_;
+    const openvdb::math::Transform& xform_;
+    double dx_;
+};
+
 void addPart(PartMeasure& into, const PartMeasure& p, bool first) {
     into.area += p.area;
     into.volume += p.volume;
@@ -180,6 +235,7 @@ void addPart(PartMeasure& into, const PartMeasure& p, bool first) {
     into.leafArea += p.leafArea;
     into.leafAreaMedial += p.leafAreaMedial;
     into.leafAreaSteiner += p.leafAreaSteiner;
+    into.leafAreaPoints += p.leafAreaPoints;
     into.triangles += p.triangles;
     into.thinTriangles += p.thinTriangles;
     accumulateBounds(into, p.boundsMin, first);
@@ -187,9 +243,10 @@ void addPart(PartMeasure& into, const PartMeasure& p, bool first) {
 }
 
 // Per component sums over triangles, in triangle order (deterministic).
-// `vertexInfo` empty: no thin/thick split.
+// `vertexInfo` empty: no thin/thick split. `pointArea`: the leaf area counted
+// from the points per component (meshComponents' labels), empty: none.
 AreaMeasure measureTriangles(const TriangleMesh& mesh, const std::vector<VertexInfo>& vertexInfo,
-                             double eps, LeafAreaMethod leafMethod) {
+                             double eps, LeafAreaMethod leafMethod, const std::vector<double>& pointArea = {}) {
     AreaMeasure out;
     std::vector<int> label;
     const int count = meshComponents(mesh, label);
@@ -242,7 +299,11 @@ AreaMeasure measureTriangles(const TriangleMesh& mesh, const std::vector<VertexI
         if (split) {
             p.thickArea = p.area - p.thinArea;
             p.leafAreaSteiner = eps > 0 ? p.thinVolume / eps - 0.5 * p.thinArea : 0.0;
-            p.leafArea = leafMethod == LeafAreaMethod::Medial ? p.leafAreaMedial : p.leafAreaSteiner;
+            const std::size_t c = std::size_t(&p - parts.data());
+            p.leafAreaPoints = c < pointArea.size() ? pointArea[c] : 0.0;
+            p.leafArea = leafMethod == LeafAreaMethod::Medial    ? p.leafAreaMedial
+                         : leafMethod == LeafAreaMethod::Steiner ? p.leafAreaSteiner
+                                                                 : p.leafAreaPoints;
         } else {
             p.thickArea = p.area;
         }
@@ -263,6 +324,15 @@ AreaMeasure measureTriangles(const TriangleMesh& mesh, const std::vector<VertexI
 
 
 }  // namespace
+
+const char* leafAreaMethodName(LeafAreaMethod method) {
+    switch (method) {
+        case LeafAreaMethod::Points: return "points";
+        case LeafAreaMethod::Medial: return "medial";
+        case LeafAreaMethod::Steiner: return "steiner";
+    }
+    return "?";
+}
 
 double meshVolume(const TriangleMesh& mesh) {
     if (mesh.vertices.empty()) return 0;
@@ -309,6 +379,8 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     if (!volume.grid) throw InputError("volume has no \"sdf\" grid");
     if (!(settings.thickDepth > 0) || !std::isfinite(settings.thickDepth))
         throw ValueError("thickDepth must be positive");
+    if (!(settings.pointRadius > 0) || !std::isfinite(settings.pointRadius))
+        throw ValueError("pointRadius must be positive");
     const double eps = volume.info.eps;
     if (!(eps > 0) || !std::isfinite(eps))
         throw InputError("the volume's eps is " + std::to_string(eps) +
@@ -340,7 +412,6 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     // thick wall: (1 + thickDepth) eps, + eps / 2, + 2 voxels
     const int steps = int(std::ceil(((1.5 + settings.thickDepth) * eps + 2 * dx) / step));
     std::vector<VertexInfo> info(mesh.vertices.size());
-    const openvdb::math::Transform& xform = grid.transform();
     std::atomic<bool> cancelled{false};
     if (interrupter) interrupter->start("Classifying thin and thick surface");
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.vertices.size(), 4096),
@@ -350,38 +421,18 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
             cancelled = true;
             return;
         }
-        auto acc = grid.getConstAccessor();
-        auto sampleIndex = [&](const openvdb::Vec3d& ijk) {
-            return double(openvdb::tools::BoxSampler::sample(acc, ijk));
-        };
-        // At the vertex itself: triquadratic, whose error on the tight
-        // (radius eps) rims of a slab is O(dx^3) instead of trilinear's
-        // O(dx^2 / eps), which biased the moved rim by ~0.05 voxel.
-        auto sampleFine = [&](const openvdb::Vec3d& ijk) {
-            return double(openvdb::tools::QuadraticSampler::sample(acc, ijk));
-        };
+        const GridProbe probe(grid);
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             const Vec3& x = mesh.vertices[i];
-            const openvdb::Vec3d p = xform.worldToIndex(openvdb::Vec3d(x[0], x[1], x[2]));
-            Vec3 g;
-            for (int k = 0; k < 3; ++k) {
-                openvdb::Vec3d a = p, b = p;
-                a[k] += 0.5;
-                b[k] -= 0.5;
-                g[k] = (sampleFine(a) - sampleFine(b)) / dx;
-            }
-            const double f0 = sampleFine(p);
+            const Vec3 g = probe.gradient(x);
+            const double f0 = probe.fine(x);
             Vec3 n;
             if (g.norm() > 0.2) {
                 n = g.normalized();
             } else {
                 n = meshNormal[i].norm() > 0 ? meshNormal[i].normalized() : Vec3(0, 0, 1);
             }
-            double fmin = f0;
-            for (int j = 1; j <= steps && fmin >= depthLimit; ++j) {
-                const Vec3 q = x - (j * step) * n;
-                fmin = std::min(fmin, sampleIndex(xform.worldToIndex(openvdb::Vec3d(q[0], q[1], q[2]))));
-            }
+            const double fmin = probe.minimumAlong(x, -n, steps, step, depthLimit);
             info[i].thick = fmin < depthLimit;
             info[i].normal = n;
             // f = dist - eps: the sheet point nearest x lies eps + f(x) below it.
@@ -392,7 +443,39 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     if (cancelled) throw Interrupted();
 
     const double layer = sheetNormals(info, eps);
-    AreaMeasure m = measureTriangles(mesh, info, eps, settings.leafMethod);
+    std::vector<double> pointArea;
+    PointAreaResult counted;
+    if (settings.leafMethod == LeafAreaMethod::Points && !volume.cloudPoints.empty()) {
+        std::vector<int> label;
+        const int count = meshComponents(mesh, label);
+        std::vector<SheetVertex> sheet(mesh.vertices.size());
+        for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+            for (int k = 0; k < 3; ++k) sheet[mesh.triangles[t][k]].component = label[t];
+        for (std::size_t i = 0; i < info.size(); ++i) sheet[i].medial = info[i].medial;
+        // A point on a solid's surface reaches the solid's deep inside (f
+        // below the limit) within thickDepth eps, + 2 voxels for noise, and
+        // f stays that low for a while; how long (up to kPointDeepRunMax
+        // eps) grades the point from thin to thick (src/point_area.h).
+        const int enough = int(std::ceil(kPointDeepRunMax * eps / step));
+        const int pointSteps = int(std::ceil((settings.thickDepth * eps + 2 * dx) / step)) + enough - 1;
+        ModelProbe model;
+        model.deepRun = [&](const Vec3& x, const Vec3& dir) {
+            return GridProbe(grid).runBelowAlong(x, dir, pointSteps, step, depthLimit, enough) * step / eps;
+        };
+        model.inside = [&](const Vec3& x) { return GridProbe(grid).coarse(x) < 0; };
+        counted = pointLeafArea(volume.cloudPoints, model, sheet, count, settings.pointRadius * eps, eps);
+        pointArea = counted.area;
+    }
+    // a volume without the cloud (an older file, an ideal test volume): medial
+    const LeafAreaMethod leafMethod = settings.leafMethod == LeafAreaMethod::Points && pointArea.empty()
+                                          ? LeafAreaMethod::Medial
+                                          : settings.leafMethod;
+    AreaMeasure m = measureTriangles(mesh, info, eps, leafMethod, pointArea);
+    m.leafMethod = leafMethod;
+    m.pointsCounted = counted.thinPoints;
+    m.pointsInterior = counted.interiorPoints;
+    m.pointDensity = counted.meanDensity;
+    m.pointNoise = counted.noise;
     m.scale = volume.info.scale;
     m.sheetSpread = layer;
     if (settings.keepMesh) {

@@ -158,6 +158,7 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     SdfVolume volume;
     volume.grid = grid;
     volume.surfacePoints = surface;
+    volume.cloudPoints = sdf.points();
     VolumeInfo& info = volume.info;
     const SdfSettings& s = sdf.settings();
     info.offset = sdf.normalization().offset;
@@ -194,7 +195,14 @@ SdfVolume convertCloud(const PointCloud& raw, const ConvertSettings& settings,
     const double band = s.volume.band > 0 ? s.volume.band : defaultBand(s.sdf.eps, voxel);
     s.sdf.queryMargin = std::max(s.sdf.queryMargin, band + s.sdf.eps + 2 * voxel);
     CloudSdf sdf(raw, s.sdf, interrupter);
-    return buildVolume(sdf, s.volume, interrupter);
+    SdfVolume volume = buildVolume(sdf, s.volume, interrupter);
+    // Keep the points the filter removed too: `area` counts every point
+    // inside the model (the filter thins a clean sheet's edges, and the
+    // outliers it exists for lie outside the model anyway).
+    volume.cloudPoints.clear();
+    for (const Vec3& p : raw)
+        if (p.allFinite()) volume.cloudPoints.push_back(sdf.normalization().apply(p));
+    return volume;
 }
 
 // ---------------------------------------------------------------------------
@@ -294,7 +302,7 @@ void makeUuidDeterministic(const std::string& path) {
     f.write(text, len);
 }
 
-openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double voxel) {
+openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double voxel, const char* name) {
     std::vector<openvdb::Vec3R> positions;
     positions.reserve(points.size());
     for (const Vec3& p : points) positions.emplace_back(p.x(), p.y(), p.z());
@@ -303,7 +311,7 @@ openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double v
     auto index = openvdb::tools::createPointIndexGrid<openvdb::tools::PointIndexGrid>(wrapper, *transform);
     auto grid = openvdb::points::createPointDataGrid<openvdb::points::NullCodec,
                                                      openvdb::points::PointDataGrid>(*index, wrapper, *transform);
-    grid->setName("surface_points");
+    grid->setName(name);
     return grid;
 }
 
@@ -332,7 +340,9 @@ void writeVolume(const std::string& path, const SdfVolume& volume) {
         openvdb::GridPtrVec grids;
         grids.push_back(volume.grid);
         if (!volume.surfacePoints.empty())
-            grids.push_back(pointGrid(volume.surfacePoints, 4 * volume.info.voxelSize));
+            grids.push_back(pointGrid(volume.surfacePoints, 4 * volume.info.voxelSize, "surface_points"));
+        if (!volume.cloudPoints.empty())
+            grids.push_back(pointGrid(volume.cloudPoints, 4 * volume.info.voxelSize, "points"));
         openvdb::io::File file(out.tempPath());
         file.write(grids);
         file.close();
@@ -365,6 +375,10 @@ SdfVolume readVolume(const std::string& path) {
         if (file.hasGrid("surface_points")) {
             auto pts = openvdb::gridPtrCast<openvdb::points::PointDataGrid>(file.readGrid("surface_points"));
             if (pts) volume.surfacePoints = readPoints(*pts);
+        }
+        if (file.hasGrid("points")) {
+            auto pts = openvdb::gridPtrCast<openvdb::points::PointDataGrid>(file.readGrid("points"));
+            if (pts) volume.cloudPoints = readPoints(*pts);
         }
         file.close();
     } catch (const openvdb::Exception& e) {

@@ -10,6 +10,7 @@
 #include <cloudsdf/volume.h>
 
 #include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
 
 #include <chrono>
 #include <cmath>
@@ -229,8 +230,10 @@ TEST(MeasurePipeline, DiskFromPointsWithinTwoPercent) {
         const SdfVolume v = convertClean(disk->sample(sampling(2e4, noise)), 256);
         const AreaMeasure m = measureVolume(v);
         const double A = M_PI * r * r;
-        std::printf("disk from %zu points, noise %.3f @256: medial %+.3f%% steiner %+.3f%%, thick %.3g of S\n",
-                    std::size_t(v.info.pointsIn), noise, 100 * rel(m.cloudArea(m.total.leafAreaMedial), A),
+        std::printf("disk from %zu points, noise %.3f @256: points %+.3f%% medial %+.3f%% steiner %+.3f%%, "
+                    "thick %.3g of S\n",
+                    std::size_t(v.info.pointsIn), noise, 100 * rel(m.cloudArea(m.total.leafArea), A),
+                    100 * rel(m.cloudArea(m.total.leafAreaMedial), A),
                     100 * rel(m.cloudArea(m.total.leafAreaSteiner), A), m.total.thickArea / m.total.area);
         EXPECT_NEAR(m.cloudArea(m.total.leafArea), A, 0.02 * A) << noise;
         EXPECT_LT(m.total.thickArea, 0.01 * m.total.area) << noise;
@@ -238,9 +241,8 @@ TEST(MeasurePipeline, DiskFromPointsWithinTwoPercent) {
 }
 
 TEST(MeasurePipeline, PlantLeafAreaWithinThreePercentAt256And512) {
-    // Noise 0.001 (0.05 eps): within 3% at both resolutions. More noise
-    // widens the leaves' point bands, and the area with them (docs/area.md:
-    // +2..6% at 0.002, +22% at 0.004).
+    // Noise 0.001 (0.05 eps), no filter: within 3% at both resolutions, with
+    // the default (points) estimator; the noise 0.004 case is the next test.
     const auto plant = makePlant();  // 8 leaves, seed 0
     const ShapeTruth t = plant->truth();
     const PointCloud cloud = plant->sample(sampling(1e5, 0.001));
@@ -249,9 +251,10 @@ TEST(MeasurePipeline, PlantLeafAreaWithinThreePercentAt256And512) {
         const SdfVolume v = convertClean(cloud, res);
         const double convertSecs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         const AreaMeasure m = measureVolume(v);
-        std::printf("plant from %zu points @%d: leaf medial %+.3f%% steiner %+.3f%%, thick %.4f (stalk %.4f), "
-                    "convert %.1fs, measure %.3fs\n",
+        std::printf("plant from %zu points @%d: leaf points %+.3f%% medial %+.3f%% steiner %+.3f%%, thick %.4f "
+                    "(stalk %.4f), convert %.1fs, measure %.3fs\n",
                     cloud.size(), res, 100 * rel(m.cloudArea(m.total.leafArea), t.leafArea),
+                    100 * rel(m.cloudArea(m.total.leafAreaMedial), t.leafArea),
                     100 * rel(m.cloudArea(m.total.leafAreaSteiner), t.leafArea), m.cloudArea(m.total.thickArea),
                     t.stalkArea, convertSecs, m.seconds);
         EXPECT_NEAR(m.cloudArea(m.total.leafArea), t.leafArea, 0.03 * t.leafArea) << res;
@@ -261,6 +264,60 @@ TEST(MeasurePipeline, PlantLeafAreaWithinThreePercentAt256And512) {
 }
 
 // --- the `area` subcommand ----------------------------------------------------
+
+TEST(MeasurePipeline, PointsLeafAreaResistsNoiseThatWidensTheMesh) {
+    // Noise 0.004 (0.2 eps) widens every leaf's band of points by a couple
+    // of sigma and the mesh with it (medial +13% here, docs/area.md); the
+    // count of points does not depend on where the noise moved them.
+    const auto plant = makePlant();
+    const ShapeTruth t = plant->truth();
+    const SdfVolume v = convertClean(plant->sample(sampling(1e5, 0.004)), 256);
+    ASSERT_EQ(v.cloudPoints.size(), std::size_t(v.info.pointsIn));
+    MeasureSettings points;
+    points.leafMethod = LeafAreaMethod::Points;
+    const AreaMeasure m = measureVolume(v, points);
+    const double leaf = m.cloudArea(m.total.leafArea);
+    std::printf("plant, noise 0.004 @256: points %+.2f%% (medial %+.2f%%), %zu of %zu points counted, "
+                "%zu interior, noise %.4f\n",
+                100 * rel(leaf, t.leafArea), 100 * rel(m.cloudArea(m.total.leafAreaMedial), t.leafArea),
+                m.pointsCounted, v.cloudPoints.size(), m.pointsInterior, m.pointNoise);
+    EXPECT_EQ(m.leafMethod, LeafAreaMethod::Points);
+    EXPECT_NEAR(leaf, t.leafArea, 0.05 * t.leafArea);
+    EXPECT_GT(m.cloudArea(m.total.leafAreaMedial), 1.08 * t.leafArea);  // what it replaces here
+    // the stalk's points are not counted: about the leaves' share of the cloud
+    const double leafShare = t.leafArea / t.area;
+    EXPECT_NEAR(double(m.pointsCounted) / double(v.cloudPoints.size()), leafShare, 0.05);
+    // per component sums add up to the total
+    double sum = 0;
+    for (const PartMeasure& c : m.components) sum += c.leafAreaPoints;
+    EXPECT_NEAR(sum, m.total.leafAreaPoints, 1e-9 * m.total.leafAreaPoints);
+}
+
+TEST(MeasurePipeline, PointsLeafAreaOfADiskAndItsFallback) {
+    const double r = 0.8, A = M_PI * r * r;
+    const SdfVolume v = convertClean(makeDisk(r)->sample(sampling(2e4, 0.002)), 256);
+    MeasureSettings points;
+    points.leafMethod = LeafAreaMethod::Points;
+    const AreaMeasure m = measureVolume(v, points);
+    std::printf("disk, noise 0.002 @256: points %+.3f%%\n", 100 * rel(m.cloudArea(m.total.leafArea), A));
+    EXPECT_NEAR(m.cloudArea(m.total.leafArea), A, 0.02 * A);
+    // the same number, to the last bit, on one thread and on three
+    for (int threads : {1, 3}) {
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+        const AreaMeasure again = measureVolume(v, points);
+        EXPECT_EQ(again.total.leafArea, m.total.leafArea) << threads;
+        EXPECT_EQ(again.pointsInterior, m.pointsInterior) << threads;
+    }
+    // a volume without the cloud (an ideal one here) measures with medial
+    VolumeSettings vs;
+    vs.resolution = 128;
+    const AreaMeasure ideal = measureVolume(distanceVolume(*makeDisk(0.6), 0.02, vs), points);
+    EXPECT_EQ(ideal.leafMethod, LeafAreaMethod::Medial);
+    EXPECT_EQ(ideal.pointsCounted, 0u);
+    EXPECT_DOUBLE_EQ(ideal.total.leafArea, ideal.total.leafAreaMedial);
+    points.pointRadius = 0;
+    EXPECT_THROW(measureVolume(v, points), ValueError);
+}
 
 TEST(AreaCli, JsonKeysInCloudAndNormalizedUnits) {
     ScratchDir dir;

@@ -8,8 +8,10 @@
 
 #include <openvdb/tools/Interpolation.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
+#include <tuple>
 
 using namespace cloudsdf;
 using namespace cloudsdf::test;
@@ -134,6 +136,16 @@ TEST(Volume, FileRoundTripKeepsValuesAndMetadata) {
     EXPECT_EQ(back.info.pointsIn, 5000u);
     EXPECT_EQ(back.info.surfacePoints, v.info.surfacePoints);
     EXPECT_EQ(back.surfacePoints.size(), v.surfacePoints.size());
+    // the whole cloud too (what `area --leaf-method points` counts), as a set
+    ASSERT_EQ(v.cloudPoints.size(), 5000u);
+    ASSERT_EQ(back.cloudPoints.size(), v.cloudPoints.size());
+    auto byX = [](const Vec3& a, const Vec3& b) { return std::tie(a[0], a[1], a[2]) < std::tie(b[0], b[1], b[2]); };
+    PointCloud before = v.cloudPoints, after = back.cloudPoints;
+    std::sort(before.begin(), before.end(), byX);
+    std::sort(after.begin(), after.end(), byX);
+    double worst = 0;
+    for (std::size_t i = 0; i < before.size(); ++i) worst = std::max(worst, (before[i] - after[i]).norm());
+    EXPECT_LT(worst, 1e-6);
     EXPECT_DOUBLE_EQ(back.info.eps, v.info.eps);
     EXPECT_EQ(back.grid->activeVoxelCount(), v.grid->activeVoxelCount());
     auto a = v.grid->getConstAccessor();

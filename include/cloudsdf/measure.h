@@ -14,14 +14,20 @@
 // by the minimum of f along its inward normal, over (1.5 + thickDepth) eps
 // + 2 voxels: thick below -(1 + thickDepth) eps, thin otherwise.
 //
-// One-sided leaf area of the thin surface, two estimators:
-//  - Medial (default): move every thin vertex v by eps (+ f(v)) against its
-//    normal, onto the sheet (the surface is the eps-offset of the sheet, so
-//    that is the sheet point nearest v); the slab's two sides then both
-//    cover the sheet, its rounded rim collapses onto the sheet's boundary:
+// One-sided leaf area of the thin parts, three estimators:
+//  - Points (default): a sheet sampled with areal density rho holds rho A
+//    points wherever noise moved them, so A = sum over the cloud's points on
+//    thin parts of 1 / rho, with rho measured in disks that lie wholly on a
+//    leaf (away from its edge points and from thick parts) and carried to
+//    the points near the edges. Needs the cloud, which convert stores in the
+//    volume; src/point_area.h.
+//  - Medial: move every thin vertex v by eps (+ f(v)) against its normal,
+//    onto the sheet (the surface is the eps-offset of the sheet, so that is
+//    the sheet point nearest v); the slab's two sides then both cover the
+//    sheet, its rounded rim collapses onto the sheet's boundary:
 //        A = 1/2 sum over thin triangles of  n_T . (vector area of T moved).
-//    Flat parts do not depend on eps at all, which makes it several times
-//    less sensitive to the slab's true thickness than Steiner's formula.
+//    It ends a leaf at its outermost points: inside the true edge on a clean
+//    scan, outside it by a couple of sigma on a noisy one.
 //  - Steiner: A = V_thin / eps - S_thin / 2 (METHOD.md), with V_thin the
 //    volume between the thin triangles and their moved copies.
 #include "cloudsdf/mesh.h"
@@ -43,13 +49,20 @@ enum class MeasureMethod {
 
 /// Which estimator gives PartMeasure::leafArea.
 enum class LeafAreaMethod {
-    Medial,   ///< projection onto the sheet (default)
+    /// the cloud's thin points times their area per point, from the density
+    /// inside the leaves (default); needs the cloud stored in the volume
+    /// (volumes from older versions and ideal ones: Medial instead)
+    Points,
+    Medial,   ///< the thin surface moved onto the sheet and projected
     Steiner,  ///< V_thin / eps - S_thin / 2
 };
 
+/// "points", "medial", "steiner"
+const char* leafAreaMethodName(LeafAreaMethod method);
+
 struct MeasureSettings {
     MeasureMethod method = MeasureMethod::Mesh;
-    LeafAreaMethod leafMethod = LeafAreaMethod::Medial;
+    LeafAreaMethod leafMethod = LeafAreaMethod::Points;
     /// A vertex is thick where f along its inward normal drops below
     /// -(1 + thickDepth) eps: parts whose own half-thickness exceeds
     /// thickDepth * eps {1}; > 0. Lower values let mis-signed voxels inside
@@ -58,6 +71,9 @@ struct MeasureSettings {
     double thickDepth = 1.0;
     /// Adaptivity of the mesh measured (0 .. 1) {0}.
     double adaptivity = 0.0;
+    /// Points leaf area: radius of the disks the density is counted in, in
+    /// units of eps {0.5}; > 0.
+    double pointRadius = 0.5;
     /// Keep the measured mesh and its per-triangle classification in the
     /// result (AreaMeasure::mesh, thin, medial) {false}.
     bool keepMesh = false;
@@ -77,6 +93,7 @@ struct PartMeasure {
     double leafArea = 0;     ///< one-sided area of the thin parts, by the chosen method
     double leafAreaMedial = 0;
     double leafAreaSteiner = 0;
+    double leafAreaPoints = 0;  ///< computed with LeafAreaMethod::Points only
     std::size_t triangles = 0;
     std::size_t thinTriangles = 0;
     Vec3 boundsMin = Vec3::Zero(), boundsMax = Vec3::Zero();
@@ -88,9 +105,17 @@ struct AreaMeasure {
     /// eps in normalized units; 0 when measuring a mesh (no eps, no thin/thick split).
     double eps = 0.0;
     bool hasThickness = false;     ///< thin/thick split and leaf area available
+    /// The estimator PartMeasure::leafArea holds: the one asked for, except
+    /// Points on a volume that stores no cloud (then Medial).
+    LeafAreaMethod leafMethod = LeafAreaMethod::Points;
     /// Mean std. dev., across the sheet, of the thin surface moved onto it
     /// (normalized units): ~0 for a clean sheet, grows with the scan's noise.
     double sheetSpread = 0;
+    /// The points leaf area: thin points counted, of which interior (density
+    /// measured there), and their mean density (points per normalized unit area).
+    std::size_t pointsCounted = 0, pointsInterior = 0;
+    double pointDensity = 0;
+    double pointNoise = 0;  ///< median spread of the thin points across their sheet
     PartMeasure total;             ///< normalized units (mesh input: the mesh's units)
     /// Connected components of the surface, largest area first, normalized units.
     std::vector<PartMeasure> components;

@@ -59,6 +59,11 @@ struct SdfVolume {
     openvdb::FloatGrid::Ptr grid;  ///< "sdf"
     VolumeInfo info;
     PointCloud surfacePoints;      ///< P_s, normalized units
+    /// The cloud, normalized units, for `area` to count the leaf area from:
+    /// convertCloud keeps every finite input point (before the outlier
+    /// filter), buildVolume the filtered P. Empty in volumes written before
+    /// it was stored.
+    PointCloud cloudPoints;
 };
 
 /// Sample f of `sdf` over the narrow band. Deterministic for any thread count.
@@ -71,8 +76,8 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
 SdfVolume convertCloud(const PointCloud& raw, const ConvertSettings& settings,
                        openvdb::util::NullInterrupter* interrupter = nullptr);
 
-/// Write the "sdf" grid with its metadata, and P_s as a point grid
-/// "surface_points", atomically. Bytes are identical for identical volumes
+/// Write the "sdf" grid with its metadata, P_s as a point grid
+/// "surface_points" and P as a point grid "points", atomically. Bytes are identical for identical volumes
 /// (the header's file UUID is derived from the contents).
 /// @throw IoError
 void writeVolume(const std::string& path, const SdfVolume& volume);

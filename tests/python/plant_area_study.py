@@ -2,8 +2,8 @@
 """Leaf area of synthetic plants through the whole pipeline, against truth.
 
 For each configuration: `cloudsdf synth plant` (with --truth), `cloudsdf
-convert`, `cloudsdf area --json`; compares the one-sided leaf area (both
-estimators) with the truth and prints a Markdown table (the one in
+convert`, `cloudsdf area --json`; compares the one-sided leaf area (the
+default points estimator, medial and Steiner) with the truth and prints a Markdown table (the one in
 docs/area.md) plus the worst case. Configurations vary one factor at a time
 around a baseline, at each resolution.
 
@@ -66,20 +66,26 @@ def main():
             m = json.loads(run([a.cloudsdf, "area", vdb, "--json", "-q", "--max-components", "5"]))
             t2 = time.time()
             row = dict(cfg, resolution=res, points=truth["points"], truth=truth["leaf_area"],
+                       leaf=m["leaf_area"], method=m["leaf_method"],
                        medial=m["leaf_area_medial"], steiner=m["leaf_area_steiner"],
                        thick=m["thick_area"], stalk=truth["stalk_area"],
                        components=m["component_count"], convert_s=t1 - t0, area_s=t2 - t1)
+            row["leaf_err"] = 100 * (row["leaf"] / row["truth"] - 1)
             row["medial_err"] = 100 * (row["medial"] / row["truth"] - 1)
             row["steiner_err"] = 100 * (row["steiner"] / row["truth"] - 1)
             rows.append(row)
             print(json.dumps(row), file=sys.stderr, flush=True)
-    print("| noise | density | leaves | seed | res | points | truth | medial | err | Steiner | err |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| noise | density | leaves | seed | res | points | truth | leaf_area | err | medial | err | Steiner | err |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print("| {noise:g} | {density:g} | {leaves} | {seed} | {resolution} | {points} | {truth:.4f} | "
-              "{medial:.4f} | {medial_err:+.2f}% | {steiner:.4f} | {steiner_err:+.2f}% |".format(**r))
+              "{leaf:.4f} | {leaf_err:+.2f}% | {medial:.4f} | {medial_err:+.2f}% | {steiner:.4f} | "
+              "{steiner_err:+.2f}% |".format(**r))
+    worst_l = max(rows, key=lambda r: abs(r["leaf_err"]))
+    print("\nworst leaf_area ({method}): {leaf_err:+.2f}% (noise {noise:g}, density {density:g}, leaves {leaves}, "
+          "seed {seed}, {resolution})".format(**worst_l))
     worst = max(rows, key=lambda r: abs(r["medial_err"]))
-    print("\nworst medial: {medial_err:+.2f}% (noise {noise:g}, density {density:g}, leaves {leaves}, "
+    print("worst medial: {medial_err:+.2f}% (noise {noise:g}, density {density:g}, leaves {leaves}, "
           "seed {seed}, {resolution})".format(**worst))
     worst_s = max(rows, key=lambda r: abs(r["steiner_err"]))
     print("worst Steiner: {steiner_err:+.2f}% (noise {noise:g}, density {density:g}, leaves {leaves}, "

@@ -34,7 +34,8 @@ bool isVolumePath(const std::string& path) {
     return ext == ".vdb";
 }
 
-nlohmann::json orNull(bool known, double value) {
+template <class T>
+nlohmann::json orNull(bool known, const T& value) {
     return known ? nlohmann::json(value) : nlohmann::json(nullptr);
 }
 
@@ -90,6 +91,7 @@ int runArea(const AreaOptions& o) {
     j["thin_area"] = orNull(t, m.cloudArea(p.thinArea));
     j["leaf_area_medial"] = orNull(t, m.cloudArea(p.leafAreaMedial));
     j["leaf_area_steiner"] = orNull(t, m.cloudArea(p.leafAreaSteiner));
+    j["leaf_area_points"] = orNull(t && m.pointsCounted > 0, m.cloudArea(p.leafAreaPoints));
     j["total_area_normalized"] = orNull(t, p.area);
     j["volume_normalized"] = orNull(t, p.volume);
     j["leaf_area_normalized"] = orNull(t, p.leafArea);
@@ -99,7 +101,11 @@ int runArea(const AreaOptions& o) {
     j["eps_cloud"] = orNull(t, m.cloudLength(m.eps));
     j["scale"] = m.scale;
     j["method"] = o.settings.method == MeasureMethod::Mesh ? "mesh" : "levelset";
-    j["leaf_method"] = o.settings.leafMethod == LeafAreaMethod::Medial ? "medial" : "steiner";
+    j["leaf_method"] = orNull(t, leafAreaMethodName(m.leafMethod));
+    j["points_counted"] = orNull(t && m.pointsCounted > 0, m.pointsCounted);
+    j["points_interior"] = orNull(t && m.pointsCounted > 0, m.pointsInterior);
+    j["points_density_normalized"] = orNull(t && m.pointsCounted > 0, m.pointDensity);
+    j["points_noise_normalized"] = orNull(t && m.pointsCounted > 0, m.pointNoise);
     j["thick_depth"] = o.settings.thickDepth;
     j["triangles"] = p.triangles;
     j["seconds"] = m.seconds;
@@ -118,7 +124,7 @@ int runArea(const AreaOptions& o) {
     std::printf("  volume          %.6g\n", m.cloudVolume(p.volume));
     if (t) {
         std::printf("  leaf area       %.6g   (one-sided, thin parts, %s)\n", m.cloudArea(p.leafArea),
-                    o.settings.leafMethod == LeafAreaMethod::Medial ? "medial" : "Steiner");
+                    leafAreaMethodName(m.leafMethod));
         std::printf("  thick area      %.6g   (surface of parts thicker than %.3g eps)\n",
                     m.cloudArea(p.thickArea), o.settings.thickDepth);
         std::printf("  thick, deflated %.6g   (the same surface moved back by eps: the scanned one)\n",
@@ -150,12 +156,19 @@ std::function<int()> setupArea(CLI::App& app) {
     app.add_option("--method", o->settings.method, "total area and volume from the mesh or OpenVDB's LevelSetMeasure")
         ->transform(CLI::CheckedTransformer(methods, CLI::ignore_case))
         ->default_str("mesh");
-    const std::map<std::string, LeafAreaMethod> leafMethods{{"medial", LeafAreaMethod::Medial},
+    const std::map<std::string, LeafAreaMethod> leafMethods{{"points", LeafAreaMethod::Points},
+                                                             {"medial", LeafAreaMethod::Medial},
                                                              {"steiner", LeafAreaMethod::Steiner}};
     app.add_option("--leaf-method", o->settings.leafMethod,
-                   "leaf area: medial (projection onto the sheet) or steiner (V/eps - S/2)")
+                   "leaf area: points (the cloud's thin points times their area per point; a volume "
+                   "from an older version falls back to medial), medial (the thin surface projected "
+                   "onto the sheet: 2-3x faster, noise widens it) or steiner (V/eps - S/2); docs/area.md")
         ->transform(CLI::CheckedTransformer(leafMethods, CLI::ignore_case))
-        ->default_str("medial");
+        ->default_str("points");
+    app.add_option("--point-radius", o->settings.pointRadius,
+                   "points leaf area: radius of the density disks, in eps")
+        ->capture_default_str()->check(CLI::Range(0.05, 10.0));
+
     app.add_option("--thick-depth", o->settings.thickDepth,
                    "thick where f along the inward normal drops below -(1 + this) * eps")
         ->capture_default_str()->check(CLI::Range(0.01, 100.0));

@@ -1,0 +1,226 @@
+// The one-sided leaf area counted from the points (see point_area.h).
+#include "point_area.h"
+
+#include <Eigen/Eigenvalues>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace cloudsdf {
+
+namespace {
+
+using Neighbours = PointIndex::Neighbours;
+constexpr double kPi = 3.141592653589793;
+// Each thin point takes the mean area per point of the kSmoothing nearest
+// interior points.
+constexpr std::size_t kSmoothing = 32;
+// Neighbours of each point for its plane and the edge test.
+constexpr std::size_t kNeighbours = 48;
+
+template <class Body>
+void forEach(std::size_t n, std::size_t grain, const Body& body) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain), [&](const tbb::blocked_range<std::size_t>& r) {
+        Neighbours nb;
+        for (std::size_t i = r.begin(); i != r.end(); ++i) body(i, nb);
+    });
+}
+
+// A monotone stand-in for atan2(y, x), in [0, 4): each quadrant maps onto a
+// unit interval, so an angle of 90 degrees is exactly 1 wherever it starts.
+double diamondAngle(double x, double y) {
+    const double s = std::abs(x) + std::abs(y);
+    if (s == 0) return 0;
+    if (y >= 0) return x >= 0 ? y / s : 1 - x / s;
+    return x < 0 ? 2 - y / s : 3 + x / s;
+}
+
+// The plane through p's neighbours `nb` (PCA): unit normal, and their
+// standard deviation across it.
+Vec3 planeNormal(const std::vector<Vec3>& points, const Vec3& p, const Neighbours& nb, double& spread) {
+    Vec3 sum = Vec3::Zero();
+    Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+    for (const auto& [j, d2] : nb) {
+        const Vec3 d = points[j] - p;
+        sum += d;
+        outer += d * d.transpose();
+    }
+    const double n = double(nb.size());
+    const Vec3 mean = sum / n;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+    eig.computeDirect(outer / n - mean * mean.transpose());
+    spread = std::sqrt(std::max(0.0, eig.eigenvalues()[0]));
+    return eig.eigenvectors().col(0);
+}
+
+}  // namespace
+
+PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
+                              const std::vector<SheetVertex>& vertices, int components, double radius,
+                              double eps) {
+    PointAreaResult out;
+    out.area.assign(std::size_t(std::max(components, 0)), 0.0);
+    if (points.empty() || vertices.empty()) return out;
+    const PointIndex index(points);
+
+    // Each point's plane, from its kNeighbours nearest points, and whether
+    // those leave a gap of more than 90 degrees around it in that plane: an
+    // edge (PCL's BoundaryEstimation criterion; inside a sheet that happens
+    // with probability ~k (3/4)^(k-1), 1e-4 here).
+    std::vector<Vec3> normal(points.size(), Vec3::Zero());
+    std::vector<double> spread(points.size(), 0.0);
+    std::vector<char> boundary(points.size(), 0);
+    std::vector<double> kth(points.size(), 0.0);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 512),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+        Neighbours nb;
+        double guess = 0;  // the last point's k-th distance: neighbours in the cloud are near in space
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+            guess = kth[i] = index.nearestWithin(points[i], kNeighbours, 1.05 * guess, nb);
+            if (nb.size() < 4) continue;
+            const Vec3 n = planeNormal(points, points[i], nb, spread[i]);
+            normal[i] = n;
+            const Vec3 u = n.unitOrthogonal(), w = n.cross(u);
+            double angle[kNeighbours];
+            std::size_t count = 0;
+            for (const auto& [j, d2] : nb) {
+                if (j == i) continue;
+                const Vec3 d = points[j] - points[i];
+                angle[count++] = diamondAngle(d.dot(u), d.dot(w));
+            }
+            std::sort(angle, angle + count);
+            double gap = angle[0] + 4 - angle[count - 1];
+            for (std::size_t k = 1; k < count; ++k) gap = std::max(gap, angle[k] - angle[k - 1]);
+            boundary[i] = gap > 1.0;  // 90 degrees
+        }
+    });
+
+    // A sparse cloud needs wider disks: at least ~12 points in each (where
+    // the estimate below is biased by e^-12), about the nearest 48 / 4.
+    {
+        std::vector<double> sorted = kth;
+        std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+        radius = std::max(radius, 0.5 * sorted[sorted.size() / 2]);
+    }
+    out.radius = radius;
+
+    // Thick: the deep inside of a solid lies along the normal on one side.
+    // How thick, graded over the deep run 0.4 .. 1.2 eps (half thick at 0.8:
+    // a half-thickness of thickDepth + 0.4 eps): a thinner deep pocket is
+    // mostly a sign error of the convert, which a finer or turned grid
+    // resolves differently, and a hard cut made the leaf area jump where a
+    // part is near it (a plant's top whorl). A point counts 1 - thickness
+    // of its share. The fully thick are grown by R once: where a stalk's cap
+    // meets its side no march reaches the deep inside (the cap is within
+    // eps of the side), and a disk at a leaf's first R would straddle both.
+    // Points outside the model (outliers the filter removed) count nowhere.
+    std::vector<double> thickness(points.size(), 0.0);
+    std::vector<char> thick(points.size(), 0), skip(points.size(), 0);
+    forEach(points.size(), 1024, [&](std::size_t i, Neighbours&) {
+        const Vec3& n = normal[i];
+        if (n.squaredNorm() == 0) return;
+        const double run = std::max(model.deepRun(points[i], n), model.deepRun(points[i], -n));
+        thickness[i] = std::clamp((run - 0.4) / 0.8, 0.0, 1.0);
+        thick[i] = thickness[i] >= 0.5;
+    });
+    forEach(points.size(), 4096, [&](std::size_t i, Neighbours&) {
+        skip[i] = thickness[i] >= 1.0 || !model.inside(points[i]);
+    });
+    std::vector<std::uint32_t> thickPoints;
+    for (std::size_t i = 0; i < points.size(); ++i)
+        if (thickness[i] >= 1.0) thickPoints.push_back(std::uint32_t(i));
+    forEach(thickPoints.size(), 256, [&](std::size_t t, Neighbours& nb) {
+        index.within(points[thickPoints[t]], radius, nb);
+        for (const auto& [j, d2] : nb) skip[j] = 1;  // only ever set: order-free
+    });
+
+    // Each thin point belongs to the component of the nearest moved vertex.
+    std::vector<Vec3> medial;
+    medial.reserve(vertices.size());
+    for (const SheetVertex& v : vertices) medial.push_back(v.medial);
+    const PointIndex vertexIndex(std::move(medial));
+    std::vector<Vec3> thin, thinNormal;
+    std::vector<double> thinSpread, thinWeight;
+    std::vector<int> thinLabel;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+        if (skip[i] || normal[i].squaredNorm() == 0) continue;
+        thin.push_back(points[i]);
+        thinNormal.push_back(normal[i]);
+        thinSpread.push_back(spread[i]);
+        thinWeight.push_back(1.0 - thickness[i]);
+    }
+    out.thinPoints = thin.size();
+    if (thin.empty()) return out;
+    thinLabel.resize(thin.size());
+    forEach(thin.size(), 4096, [&](std::size_t i, Neighbours&) {
+        thinLabel[i] = vertices[vertexIndex.nearest(thin[i]).first].component;
+    });
+    const PointIndex thinIndex(thin);
+
+    // The density disks must reach neither past an edge nor into a thick part.
+    std::vector<Vec3> edge;
+    for (std::size_t i = 0; i < points.size(); ++i)
+        if ((boundary[i] && !skip[i]) || thick[i]) edge.push_back(points[i]);
+    const PointIndex edgeIndex(std::move(edge));
+
+    std::vector<double> sorted = thinSpread;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    out.noise = sorted[sorted.size() / 2];
+    // Noise blurs a leaf's edge over ~2 sigma each way, and the edge points
+    // are the outermost ones, ~2.5 sigma out: a disk has the full density
+    // where it stays 4.5 sigma inside them. Its cylinder is as high as the
+    // model's slab: points within eps across are one sheet to the model
+    // (two layers of a scan, one each side of a leaf, are counted both in
+    // the leaf's points and in its density).
+    const double margin = radius + 4.5 * out.noise;
+    const double slab = std::max(eps, 4.5 * out.noise);
+
+    // The area per point where the disk lies on the sheet, from the n
+    // neighbours in its cylinder: pi R^2 / (n + 1). For points scattered at
+    // random (Poisson, density rho, lambda = rho pi R^2 neighbours expected)
+    // its mean is (1 - e^-lambda) / rho, where pi R^2 / n would overestimate
+    // 1 / rho by ~1 / lambda.
+    const double disk = kPi * radius * radius;
+    std::vector<double> cell(thin.size(), -1.0);  // < 0: not interior
+    forEach(thin.size(), 1024, [&](std::size_t i, Neighbours& nb) {
+        const Vec3& p = thin[i];
+        if (edgeIndex.nearest(p).second <= margin * margin) return;
+        thinIndex.within(p, std::sqrt(radius * radius + slab * slab), nb);
+        int count = 0;
+        for (const auto& [j, d2] : nb) {
+            if (j == i) continue;
+            const double h = thinNormal[i].dot(thin[j] - p);
+            if (std::abs(h) <= slab && d2 - h * h <= radius * radius) ++count;
+        }
+        cell[i] = disk / (count + 1);
+    });
+    std::vector<Vec3> interior;
+    std::vector<double> interiorCell;
+    double cellSum = 0;
+    for (std::size_t i = 0; i < thin.size(); ++i)
+        if (cell[i] > 0) {
+            interior.push_back(thin[i]);
+            interiorCell.push_back(cell[i]);
+            cellSum += cell[i];
+        }
+    out.interiorPoints = interior.size();
+    if (interior.empty()) return out;  // no sheet wider than 2 R: nothing to count against
+    out.meanDensity = double(interior.size()) / cellSum;
+    const PointIndex interiorIndex(std::move(interior));
+
+    // Every thin point stands for the mean area per point of the nearest
+    // interior points (the density varies across a real scan).
+    std::vector<double> share(thin.size(), 0.0);
+    forEach(thin.size(), 1024, [&](std::size_t i, Neighbours& nb) {
+        interiorIndex.nearest(thin[i], kSmoothing, nb);
+        double sum = 0;
+        for (const auto& [j, d2] : nb) sum += interiorCell[j];
+        share[i] = sum / double(nb.size());
+    });
+    for (std::size_t i = 0; i < thin.size(); ++i) out.area[std::size_t(thinLabel[i])] += thinWeight[i] * share[i];
+    return out;
+}
+
+}  // namespace cloudsdf
