@@ -51,6 +51,7 @@ TEST(ConvertCli, WritesAVolumeThatInfoDescribes) {
     EXPECT_DOUBLE_EQ(j["voxel_size"].get<double>(), 2.0 / 64);
     EXPECT_GT(j["active_voxels"].get<long>(), 1000);
     EXPECT_EQ(j["points_in"].get<long>(), 3000);
+    EXPECT_EQ(j["cloud_points_stored"].get<long>(), 3000);  // every input point, for area
     EXPECT_LE(j["points_filtered"].get<long>(), 3000);
     EXPECT_GT(j["surface_points"].get<long>(), 2500);
     EXPECT_EQ(j["source"].get<std::string>(), in);

@@ -48,6 +48,7 @@ int runInfo(const InfoOptions& o) {
     j["points_filtered"] = i.pointsFiltered;
     j["surface_points"] = i.surfacePoints;
     j["surface_points_stored"] = v.surfacePoints.size();
+    j["cloud_points_stored"] = v.cloudPoints.size();  // what area's points estimator counts
     j["active_voxels"] = v.grid->activeVoxelCount();
     j["leaf_nodes"] = v.grid->tree().leafCount();
     j["memory_bytes"] = v.grid->memUsage();
