@@ -131,10 +131,13 @@ PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
     std::vector<std::uint32_t> thickPoints;
     for (std::size_t i = 0; i < points.size(); ++i)
         if (thickness[i] >= 1.0) thickPoints.push_back(std::uint32_t(i));
-    forEach(thickPoints.size(), 256, [&](std::size_t t, Neighbours& nb) {
-        index.within(points[thickPoints[t]], radius, nb);
-        for (const auto& [j, d2] : nb) skip[j] = 1;  // only ever set: order-free
-    });
+    {
+        Neighbours nb;  // serial: a few thousand searches, and no two threads write one flag
+        for (std::uint32_t t : thickPoints) {
+            index.within(points[t], radius, nb);
+            for (const auto& [j, d2] : nb) skip[j] = 1;
+        }
+    }
 
     // Each thin point belongs to the component of the nearest moved vertex.
     std::vector<Vec3> medial;
@@ -206,7 +209,7 @@ PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
             cellSum += cell[i];
         }
     out.interiorPoints = interior.size();
-    if (interior.empty()) return out;  // no sheet wider than 2 R: nothing to count against
+    if (interior.empty()) return out;  // no sheet wider than 2 margin: nothing to count against
     out.meanDensity = double(interior.size()) / cellSum;
     const PointIndex interiorIndex(std::move(interior));
 
