@@ -353,7 +353,7 @@ void writeVolume(const std::string& path, const SdfVolume& volume) {
     out.commit();
 }
 
-SdfVolume readVolume(const std::string& path) {
+SdfVolume readVolume(const std::string& path, bool withCloud) {
     openvdb::initialize();
     SdfVolume volume;
     {
@@ -376,7 +376,7 @@ SdfVolume readVolume(const std::string& path) {
             auto pts = openvdb::gridPtrCast<openvdb::points::PointDataGrid>(file.readGrid("surface_points"));
             if (pts) volume.surfacePoints = readPoints(*pts);
         }
-        if (file.hasGrid("points")) {
+        if (withCloud && file.hasGrid("points")) {
             auto pts = openvdb::gridPtrCast<openvdb::points::PointDataGrid>(file.readGrid("points"));
             if (pts) volume.cloudPoints = readPoints(*pts);
         }

@@ -131,7 +131,7 @@ TEST(Volume, FileRoundTripKeepsValuesAndMetadata) {
     ScratchDir dir;
     const SdfVolume v = convertCloud(fibonacciSphere(5000, 1.0), settingsAt(64));
     writeVolume(dir.file("s.vdb"), v);
-    const SdfVolume back = readVolume(dir.file("s.vdb"));
+    const SdfVolume back = readVolume(dir.file("s.vdb"), true);
     EXPECT_EQ(back.info.resolution, 64);
     EXPECT_EQ(back.info.pointsIn, 5000u);
     EXPECT_EQ(back.info.surfacePoints, v.info.surfacePoints);
@@ -146,6 +146,7 @@ TEST(Volume, FileRoundTripKeepsValuesAndMetadata) {
     double worst = 0;
     for (std::size_t i = 0; i < before.size(); ++i) worst = std::max(worst, (before[i] - after[i]).norm());
     EXPECT_LT(worst, 1e-6);
+    EXPECT_TRUE(readVolume(dir.file("s.vdb")).cloudPoints.empty());  // only when asked for
     EXPECT_DOUBLE_EQ(back.info.eps, v.info.eps);
     EXPECT_EQ(back.grid->activeVoxelCount(), v.grid->activeVoxelCount());
     auto a = v.grid->getConstAccessor();

@@ -3,7 +3,7 @@
 // area of its thin parts (leaves) -- METHOD.md, "Measuring leaf area
 // through eps"; method and error in docs/area.md.
 //
-//     SdfVolume v = readVolume("plant.vdb");
+//     SdfVolume v = readVolume("plant.vdb", true);  // with its cloud
 //     AreaMeasure m = measureVolume(v);
 //     double leaf = m.cloudArea(m.total.leafArea);   // cloud units^2
 //

@@ -77,15 +77,17 @@ SdfVolume convertCloud(const PointCloud& raw, const ConvertSettings& settings,
                        openvdb::util::NullInterrupter* interrupter = nullptr);
 
 /// Write the "sdf" grid with its metadata, P_s as a point grid
-/// "surface_points" and P as a point grid "points", atomically. Bytes are identical for identical volumes
+/// "surface_points" and the cloud as a point grid "points", atomically. Bytes are identical for identical volumes
 /// (the header's file UUID is derived from the contents).
 /// @throw IoError
 void writeVolume(const std::string& path, const SdfVolume& volume);
 
-/// Read a volume written by writeVolume.
+/// Read a volume written by writeVolume; `withCloud`: also its cloud
+/// (SdfVolume::cloudPoints), which only the leaf area needs (reading it
+/// costs ~0.06 s per 70,000 points).
 /// @throw IoError unreadable; InputError not a cloudsdf volume (no "sdf"
 ///        float grid or missing metadata)
-SdfVolume readVolume(const std::string& path);
+SdfVolume readVolume(const std::string& path, bool withCloud = false);
 
 /// Metadata <-> struct (exposed for tests and `info`).
 void writeInfo(const VolumeInfo& info, openvdb::GridBase& grid);

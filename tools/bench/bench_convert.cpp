@@ -1,8 +1,9 @@
 // cloudsdf-bench: times `convert` phase by phase on a real cloud and prints a
 // table (read, filter, HPR, voxels, write; band voxels; peak memory), then
 // the stages that read its 256^3 volume: `sample` (500,000 DeepSDF samples
-// and the .npz), `mesh` (+ .ply) and `area`. Each run is a child process so
-// its peak memory and CPU time are its own.
+// and the .npz), `mesh` (+ .ply) and `area` (its default points estimator
+// and the medial one). Each run is a child process so its peak memory and
+// CPU time are its own.
 //
 //     build/cloudsdf-bench [--cloud ../shared/data/corn50/10.ply]
 //                          [--resolutions 128,256,512] [--repeat 3]
@@ -150,6 +151,8 @@ int benchDownstream(const std::string& cloudPath, int repeat, const VisibilitySe
     }, 1);
     if (convert.empty()) return 1;
     struct Stage { const char* name; std::function<void()> work; };
+    MeasureSettings medial;  // area's default is the points estimator
+    medial.leafMethod = LeafAreaMethod::Medial;
     const std::vector<Stage> stages{
         {"read .vdb", [&] { readVolume(vdb); }},
         {"sample 500k + npz", [&] {
@@ -158,11 +161,17 @@ int benchDownstream(const std::string& cloudPath, int repeat, const VisibilitySe
              writeSampleFiles(sampler, SampleSettings{}, {dir + ".npz", "", ""});
          }},
         {"mesh + ply", [&] { writeMesh(dir + ".ply", extractMesh(readVolume(vdb))); }},
-        {"area", [&] { measureVolume(readVolume(vdb)); }},
+        {"area", [&] { measureVolume(readVolume(vdb, true)); }},
+        {"area (medial)", [&] { measureVolume(readVolume(vdb), medial); }},
         {"mesh + area", [&] {
-             const SdfVolume v = readVolume(vdb);
+             const SdfVolume v = readVolume(vdb, true);
              writeMesh(dir + ".ply", extractMesh(v));
              measureVolume(v);
+         }},
+        {"mesh + area (medial)", [&] {
+             const SdfVolume v = readVolume(vdb);
+             writeMesh(dir + ".ply", extractMesh(v));
+             measureVolume(v, medial);
          }},
     };
     std::printf("\nstages reading the 256^3 volume of %s (each includes reading the .vdb), median of %d runs\n",

@@ -63,7 +63,7 @@ int runArea(const AreaOptions& o) {
     const bool volumeInput = isVolumePath(o.input);
     if (volumeInput) {
         progress.phase("Loading " + o.input);
-        const SdfVolume volume = readVolume(o.input);
+        const SdfVolume volume = readVolume(o.input, true);
         progress.done(std::to_string(volume.grid->activeVoxelCount()) + " band voxels");
         progress.phase("Measuring");
         m = measureVolume(volume, o.settings, &progress);

@@ -17,7 +17,7 @@ struct InfoOptions {
 };
 
 int runInfo(const InfoOptions& o) {
-    const SdfVolume v = readVolume(o.input);
+    const SdfVolume v = readVolume(o.input, true);
     const VolumeInfo& i = v.info;
     const auto bbox = v.grid->evalActiveVoxelBoundingBox();
     float minValue = 0, maxValue = 0;
