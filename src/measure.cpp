@@ -200,8 +200,6 @@ public:
         }
         return g;
     }
-    /// The least f (trilinear) at x + j step dir, j = 0 .. steps, stopping
-    /// once below `limit`.
     /// The longest run of consecutive samples x + j step dir, j = 1 ..
     /// steps, where f (trilinear) is below `limit`, stopping at `enough`.
     int runBelowAlong(const Vec3& x, const Vec3& dir, int steps, double step, double limit, int enough) const {
@@ -212,6 +210,8 @@ public:
         }
         return longest;
     }
+    /// The least f at x (fine) and x + j step dir, j = 1 .. steps
+    /// (trilinear), stopping once below `limit`.
     double minimumAlong(const Vec3& x, const Vec3& dir, int steps, double step, double limit) const {
         double fmin = fine(x);
         for (int j = 1; j <= steps && fmin >= limit; ++j) fmin = std::min(fmin, coarse(x + (j * step) * dir));
@@ -464,9 +464,11 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
         };
         model.inside = [&](const Vec3& x) { return GridProbe(grid).coarse(x) < 0; };
         counted = pointLeafArea(volume.cloudPoints, model, sheet, count, settings.pointRadius * eps, eps);
-        pointArea = counted.area;
+        // no leaf wide enough to measure the density in: nothing to count against
+        if (counted.interiorPoints > 0) pointArea = counted.area;
     }
-    // a volume without the cloud (an older file, an ideal test volume): medial
+    // a volume without the cloud (an older file, an ideal test volume) or
+    // without a measurable density: medial
     const LeafAreaMethod leafMethod = settings.leafMethod == LeafAreaMethod::Points && pointArea.empty()
                                           ? LeafAreaMethod::Medial
                                           : settings.leafMethod;

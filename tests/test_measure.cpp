@@ -319,6 +319,22 @@ TEST(MeasurePipeline, PointsLeafAreaOfADiskAndItsFallback) {
     EXPECT_THROW(measureVolume(v, points), ValueError);
 }
 
+TEST(MeasurePipeline, PointsFallBackToMedialWhereNoLeafIsWideEnough) {
+    // leaves at most 0.03 wide (1.5 eps), noise 0.002: no disk of R = eps / 2
+    // lies inside one 4.5 sigma clear of its edge points (docs/area.md)
+    PlantSettings narrow;
+    narrow.leafWidth = 0.03;
+    const SdfVolume v = convertCloud(makePlant(narrow)->sample(sampling(1e5, 0.002)), ConvertSettings{});
+    MeasureSettings points;
+    points.leafMethod = LeafAreaMethod::Points;
+    const AreaMeasure m = measureVolume(v, points);
+    EXPECT_GT(m.pointsCounted, 0u);
+    EXPECT_EQ(m.pointsInterior, 0u);
+    EXPECT_EQ(m.leafMethod, LeafAreaMethod::Medial);
+    EXPECT_DOUBLE_EQ(m.total.leafArea, m.total.leafAreaMedial);
+    EXPECT_GT(m.total.leafArea, 0);
+}
+
 TEST(AreaCli, JsonKeysInCloudAndNormalizedUnits) {
     ScratchDir dir;
     Normalization norm;

@@ -106,7 +106,8 @@ struct AreaMeasure {
     double eps = 0.0;
     bool hasThickness = false;     ///< thin/thick split and leaf area available
     /// The estimator PartMeasure::leafArea holds: the one asked for, except
-    /// Points on a volume that stores no cloud (then Medial).
+    /// Points on a volume that stores no cloud, or whose thin parts are all
+    /// too narrow to measure the density in (then Medial).
     LeafAreaMethod leafMethod = LeafAreaMethod::Points;
     /// Mean std. dev., across the sheet, of the thin surface moved onto it
     /// (normalized units): ~0 for a clean sheet, grows with the scan's noise.

@@ -91,7 +91,7 @@ int runArea(const AreaOptions& o) {
     j["thin_area"] = orNull(t, m.cloudArea(p.thinArea));
     j["leaf_area_medial"] = orNull(t, m.cloudArea(p.leafAreaMedial));
     j["leaf_area_steiner"] = orNull(t, m.cloudArea(p.leafAreaSteiner));
-    j["leaf_area_points"] = orNull(t && m.pointsCounted > 0, m.cloudArea(p.leafAreaPoints));
+    j["leaf_area_points"] = orNull(t && m.leafMethod == LeafAreaMethod::Points, m.cloudArea(p.leafAreaPoints));
     j["total_area_normalized"] = orNull(t, p.area);
     j["volume_normalized"] = orNull(t, p.volume);
     j["leaf_area_normalized"] = orNull(t, p.leafArea);
