@@ -126,7 +126,8 @@ struct PointAreaResult {
 };
 
 /// @param points     the cloud, normalized units
-/// @param vertices   the surface's vertices (classification, medial positions)
+/// @param model      f of the volume, sampled (thick parts, inside)
+/// @param vertices   the surface's vertices (medial positions, components)
 /// @param components number of connected components
 /// @param radius     R of the density disks (at least; a sparse cloud gets wider ones)
 /// @param eps        the model's eps

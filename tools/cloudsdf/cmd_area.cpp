@@ -166,7 +166,8 @@ std::function<int()> setupArea(CLI::App& app) {
         ->transform(CLI::CheckedTransformer(leafMethods, CLI::ignore_case))
         ->default_str("points");
     app.add_option("--point-radius", o->settings.pointRadius,
-                   "points leaf area: radius of the density disks, in eps")
+                   "points leaf area: radius of the density disks, in eps (at least: a sparse cloud gets "
+                   "wider ones)")
         ->capture_default_str()->check(CLI::Range(0.05, 10.0));
 
     app.add_option("--thick-depth", o->settings.thickDepth,
