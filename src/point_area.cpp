@@ -65,9 +65,10 @@ PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
     if (points.empty() || vertices.empty()) return out;
     const PointIndex index(points);
 
-    // Each point's plane, from its kNeighbours nearest points, and whether
-    // those leave a gap of more than 90 degrees around it in that plane: an
-    // edge (PCL's BoundaryEstimation criterion; inside a sheet that happens
+    // Each point's plane, from its kNeighbours nearest points (or, where
+    // those lie closer than R, from points across the disk of radius R), and
+    // whether they leave a gap of more than 90 degrees around it in that
+    // plane: an edge (PCL's BoundaryEstimation criterion; inside a sheet that happens
     // with probability ~k (3/4)^(k-1), 1e-4 here).
     std::vector<Vec3> normal(points.size(), Vec3::Zero());
     std::vector<double> spread(points.size(), 0.0);
@@ -79,6 +80,16 @@ PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
         double guess = 0;  // the last point's k-th distance: neighbours in the cloud are near in space
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             guess = kth[i] = index.nearestWithin(points[i], kNeighbours, 1.05 * guess, nb);
+            if (kth[i] < radius) {
+                // a dense cloud: 48 points span too little of a noisy sheet
+                // to give its plane, so take the disk of radius R, thinned
+                // to about kNeighbours of its points (in the tree's order)
+                index.within(points[i], radius, nb);
+                const std::size_t stride = (nb.size() + kNeighbours - 1) / kNeighbours;
+                std::size_t kept = 0;
+                for (std::size_t k = 0; k < nb.size(); k += stride) nb[kept++] = nb[k];
+                nb.resize(kept);
+            }
             if (nb.size() < 4) continue;
             const Vec3 n = planeNormal(points, points[i], nb, spread[i]);
             normal[i] = n;
