@@ -17,8 +17,10 @@ constexpr double kPi = 3.141592653589793;
 // Each thin point takes the mean area per point of the kSmoothing nearest
 // interior points.
 constexpr std::size_t kSmoothing = 32;
-// Neighbours of each point for its plane and the edge test.
+// Neighbours of each point for its plane and the edge test: the 48 nearest,
+// or those within R if more (dense clouds), up to 256.
 constexpr std::size_t kNeighbours = 48;
+constexpr std::size_t kMaxNeighbours = 256;
 
 template <class Body>
 void forEach(std::size_t n, std::size_t grain, const Body& body) {
@@ -77,31 +79,35 @@ PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 512),
                       [&](const tbb::blocked_range<std::size_t>& range) {
         Neighbours nb;
+        std::vector<double> angle;
         double guess = 0;  // the last point's k-th distance: neighbours in the cloud are near in space
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             guess = kth[i] = index.nearestWithin(points[i], kNeighbours, 1.05 * guess, nb);
             if (kth[i] < radius) {
                 // a dense cloud: 48 points span too little of a noisy sheet
-                // to give its plane, so take the disk of radius R, thinned
-                // to about kNeighbours of its points (in the tree's order)
+                // to give its plane, so take the disk of radius R (at most
+                // its kMaxNeighbours nearest points)
                 index.within(points[i], radius, nb);
-                const std::size_t stride = (nb.size() + kNeighbours - 1) / kNeighbours;
-                std::size_t kept = 0;
-                for (std::size_t k = 0; k < nb.size(); k += stride) nb[kept++] = nb[k];
-                nb.resize(kept);
+                if (nb.size() > kMaxNeighbours) {
+                    auto closer = [](const auto& a, const auto& b) {
+                        return a.second < b.second || (a.second == b.second && a.first < b.first);
+                    };
+                    std::nth_element(nb.begin(), nb.begin() + kMaxNeighbours, nb.end(), closer);
+                    nb.resize(kMaxNeighbours);
+                }
             }
             if (nb.size() < 4) continue;
             const Vec3 n = planeNormal(points, points[i], nb, spread[i]);
             normal[i] = n;
             const Vec3 u = n.unitOrthogonal(), w = n.cross(u);
-            double angle[kNeighbours];
+            angle.resize(nb.size());
             std::size_t count = 0;
             for (const auto& [j, d2] : nb) {
                 if (j == i) continue;
                 const Vec3 d = points[j] - points[i];
                 angle[count++] = diamondAngle(d.dot(u), d.dot(w));
             }
-            std::sort(angle, angle + count);
+            std::sort(angle.begin(), angle.begin() + std::ptrdiff_t(count));
             double gap = angle[0] + 4 - angle[count - 1];
             for (std::size_t k = 1; k < count; ++k) gap = std::max(gap, angle[k] - angle[k - 1]);
             boundary[i] = gap > 1.0;  // 90 degrees
