@@ -66,7 +66,7 @@ target_compile_options(cloudsdf_cli PRIVATE -Wall -Wextra)
 # --- benchmarks: build/cloudsdf-bench ----------------------------------------
 file(GLOB CLOUDSDF_BENCH_SOURCES CONFIGURE_DEPENDS tools/bench/*.cpp)
 if(CLOUDSDF_BENCH_SOURCES)
-  add_executable(cloudsdf_bench ${CLOUDSDF_BENCH_SOURCES})
+  add_executable(cloudsdf_bench ${CLOUDSDF_BENCH_SOURCES} tools/cloudsdf/heap.cpp)  # the command's heap set-up
   set_target_properties(cloudsdf_bench PROPERTIES OUTPUT_NAME cloudsdf-bench
                         RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
   target_link_libraries(cloudsdf_bench PRIVATE cloudsdf nlohmann_json::nlohmann_json)

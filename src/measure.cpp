@@ -3,13 +3,17 @@
 #include "cloudsdf/measure.h"
 
 #include "cloudsdf/error.h"
+#include "cell_grid.h"
 #include "cloudsdf/volume.h"
 #include "point_area.h"
 
 #include <openvdb/tools/Interpolation.h>
 #include <openvdb/tools/LevelSetMeasure.h>
+#include <openvdb/tools/Morphology.h>
+#include <openvdb/tree/LeafManager.h>
 
 #include <Eigen/Eigenvalues>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -17,6 +21,7 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <optional>
 #include <unordered_map>
 
 namespace cloudsdf {
@@ -82,27 +87,43 @@ std::vector<double> thickCurvatureTerms(const TriangleMesh& mesh, double eps) {
         const Vec3 n = (mesh.vertices[f[1]] - mesh.vertices[f[0]]).cross(mesh.vertices[f[2]] - mesh.vertices[f[0]]);
         normal[t] = n.norm() > 0 ? Vec3(n.normalized()) : Vec3::Zero();
     }
-    std::unordered_map<std::uint64_t, std::size_t> firstFace;
-    firstFace.reserve(nt * 3 / 2);
-    std::vector<int> valence(mesh.vertices.size(), 0);
-    for (std::size_t t = 0; t < nt; ++t) {
-        const auto& f = mesh.triangles[t];
-        for (int e = 0; e < 3; ++e) {
-            const int a = f[e], b = f[(e + 1) % 3];
-            ++valence[a];
-            const std::uint64_t key = (std::uint64_t(std::min(a, b)) << 32) | std::uint32_t(std::max(a, b));
-            auto [it, inserted] = firstFace.emplace(key, t);
-            if (inserted) continue;
-            const std::size_t u = it->second;  // the other face; a -> b runs as in face t
-            const Vec3 edge = mesh.vertices[b] - mesh.vertices[a];
-            const double len = edge.norm();
-            if (len <= 0) continue;
-            const double theta = std::atan2(normal[t].cross(normal[u]).dot(edge / len), normal[t].dot(normal[u]));
-            const double half = -2 * eps * 0.25 * len * theta;  // -2 eps * (1/2 |e| theta) / 2
-            term[t] += half;
-            term[u] += half;
+    // each vertex's triangles (compressed rows): an edge's two triangles are
+    // found among its first vertex's few
+    const std::size_t nv = mesh.vertices.size();
+    std::vector<int> valence(nv, 0);
+    for (const auto& f : mesh.triangles)
+        for (int k = 0; k < 3; ++k) ++valence[f[k]];
+    std::vector<std::size_t> rowStart(nv + 1, 0);
+    for (std::size_t v = 0; v < nv; ++v) rowStart[v + 1] = rowStart[v] + std::size_t(valence[v]);
+    std::vector<std::size_t> fill(rowStart.begin(), rowStart.end() - 1);
+    std::vector<std::size_t> faces(rowStart[nv]);
+    for (std::size_t t = 0; t < nt; ++t)
+        for (int k = 0; k < 3; ++k) faces[fill[mesh.triangles[t][k]]++] = t;
+    // each triangle takes half of each of its edges' term (both triangles
+    // of an edge find the same angle), in parallel
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 4096), [&](const tbb::blocked_range<std::size_t>& range) {
+        for (std::size_t t = range.begin(); t != range.end(); ++t) {
+            const auto& f = mesh.triangles[t];
+            for (int e = 0; e < 3; ++e) {
+                const int a = f[e], b = f[(e + 1) % 3];
+                // the first triangle other than t that holds edge (b, a)
+                std::size_t u = nt;
+                for (std::size_t r = rowStart[a]; r != rowStart[a + 1] && u == nt; ++r) {
+                    const std::size_t c = faces[r];
+                    if (c == t) continue;
+                    const auto& g = mesh.triangles[c];
+                    for (int k = 0; k < 3; ++k)
+                        if (g[k] == b && g[(k + 1) % 3] == a) u = c;
+                }
+                if (u == nt) continue;
+                const Vec3 edge = mesh.vertices[b] - mesh.vertices[a];
+                const double len = edge.norm();
+                if (len <= 0) continue;
+                const double theta = std::atan2(normal[t].cross(normal[u]).dot(edge / len), normal[t].dot(normal[u]));
+                term[t] += -2 * eps * 0.25 * len * theta;  // -2 eps * (1/2 |e| theta) / 2
+            }
         }
-    }
+    });
     constexpr double kTwoPi = 6.283185307179586;
     for (std::size_t t = 0; t < nt; ++t) {
         const auto& f = mesh.triangles[t];
@@ -122,41 +143,25 @@ std::vector<double> thickCurvatureTerms(const TriangleMesh& mesh, double eps) {
 // where the moved vertices spread across the (noisy) sheet's thickness, it is
 // still the leaf's normal, not the rim's.
 double sheetNormals(std::vector<VertexInfo>& info, double radius) {
-    auto cellOf = [radius](const Vec3& p) {
-        return Eigen::Vector3i(int(std::floor(p[0] / radius)), int(std::floor(p[1] / radius)),
-                               int(std::floor(p[2] / radius)));
-    };
-    auto pack = [](const Eigen::Vector3i& c) {
-        return (std::uint64_t(std::uint32_t(c[0] + (1 << 20)) & 0x1fffff) << 42) |
-               (std::uint64_t(std::uint32_t(c[1] + (1 << 20)) & 0x1fffff) << 21) |
-               std::uint64_t(std::uint32_t(c[2] + (1 << 20)) & 0x1fffff);
-    };
-    std::unordered_map<std::uint64_t, std::vector<int>> cells;
+    std::vector<Vec3> medial;  // of the thin vertices
+    std::vector<std::size_t> vertex;
     for (std::size_t i = 0; i < info.size(); ++i)
-        if (!info[i].thick) cells[pack(cellOf(info[i].medial))].push_back(int(i));
-    const double r2 = radius * radius;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, info.size(), 2048),
+        if (!info[i].thick) medial.push_back(info[i].medial), vertex.push_back(i);
+    const CellGrid grid(medial, radius);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, medial.size(), 2048),
                       [&](const tbb::blocked_range<std::size_t>& range) {
-        for (std::size_t i = range.begin(); i != range.end(); ++i) {
-            VertexInfo& vi = info[i];
-            if (vi.thick) continue;
-            const Eigen::Vector3i c = cellOf(vi.medial);
+        for (std::size_t m = range.begin(); m != range.end(); ++m) {
+            VertexInfo& vi = info[vertex[m]];
             Vec3 sum = Vec3::Zero();
             Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
             int n = 0;
-            for (int dx = -1; dx <= 1; ++dx)
-                for (int dy = -1; dy <= 1; ++dy)
-                    for (int dz = -1; dz <= 1; ++dz) {
-                        auto it = cells.find(pack(c + Eigen::Vector3i(dx, dy, dz)));
-                        if (it == cells.end()) continue;
-                        for (int j : it->second) {
-                            const Vec3 d = info[j].medial - vi.medial;
-                            if (d.squaredNorm() > r2) continue;
-                            sum += d;
-                            outer += d * d.transpose();
-                            ++n;
-                        }
-                    }
+            grid.visit(medial[m], radius, [&](std::uint32_t, const Vec3& p, double) {
+                const Vec3 d = p - medial[m];
+                sum += d;
+                outer += d * d.transpose();
+                ++n;
+                return true;
+            });
             if (n < 6) {
                 vi.sheet = vi.normal;
                 continue;
@@ -178,8 +183,19 @@ double sheetNormals(std::vector<VertexInfo>& info, double radius) {
 // Samples of the "sdf" grid at points in normalized units (one per thread).
 class GridProbe {
 public:
-    explicit GridProbe(const openvdb::FloatGrid& grid)
-        : acc_(grid.getConstAccessor()), xform_(grid.transform()), dx_(grid.voxelSize()[0]) {}
+    /// zone: where a march may find f below the thick limit (deepZone), or
+    /// null: anywhere
+    explicit GridProbe(const openvdb::FloatGrid& grid, const openvdb::MaskGrid* zone = nullptr)
+        : acc_(grid.getConstAccessor()), xform_(grid.transform()), dx_(grid.voxelSize()[0]),
+          zone_(zone ? std::make_optional(zone->getConstAccessor()) : std::nullopt) {}
+    /// False where no march from x within the zone's reach can see a value
+    /// below its limit: the march's answer is known without it.
+    bool mayGoDeep(const Vec3& x) const {
+        if (!zone_) return true;
+        const openvdb::Vec3d p = index(x);
+        return zone_->isValueOn(openvdb::Coord(openvdb::math::Floor(p[0]), openvdb::math::Floor(p[1]),
+                                               openvdb::math::Floor(p[2])));
+    }
     /// Triquadratic: its error on the tight (radius eps) rims of a slab is
     /// O(dx^3) instead of trilinear's O(dx^2 / eps), which biased the moved
     /// rim by ~0.05 voxel.
@@ -223,7 +239,47 @@ private:
     openvdb::FloatGrid::ConstAccessor acc_;
     const openvdb::math::Transform& xform_;
     double dx_;
+    std::optional<openvdb::MaskGrid::ConstAccessor> zone_;
 };
+
+// The voxels within `reach` voxels (in each axis) of a value below `limit`
+// -- a voxel's or a tile's, active or not. A sample (trilinear or
+// triquadratic) below the limit needs such a value among its support, so
+// marches of that reach from outside this zone see none: on a plant, most
+// of the surface (its leaves) is outside it. Null where the background
+// itself lies below the limit.
+openvdb::MaskGrid::Ptr deepZone(const openvdb::FloatGrid& grid, float limit, int reach) {
+    if (!(grid.background() >= limit)) return nullptr;
+    using LeafT = openvdb::FloatTree::LeafNodeType;
+    openvdb::tree::LeafManager<const openvdb::FloatTree> leaves(grid.tree());
+    std::vector<char> deep(leaves.leafCount(), 0);
+    leaves.foreach([&](const LeafT& leaf, std::size_t n) {
+        const float* v = leaf.buffer().data();
+        bool any = false;
+        for (openvdb::Index k = 0; k < LeafT::SIZE; ++k) any |= v[k] < limit;
+        deep[n] = any;
+    });
+    auto zone = openvdb::MaskGrid::create();
+    auto acc = zone->getAccessor();
+    for (std::size_t n = 0; n < deep.size(); ++n) {
+        if (!deep[n]) continue;
+        const LeafT& leaf = leaves.leaf(n);
+        for (openvdb::Index k = 0; k < LeafT::SIZE; ++k)
+            if (leaf.getValue(k) < limit) acc.setValueOn(leaf.offsetToGlobalCoord(k));
+    }
+    auto it = grid.tree().cbeginValueAll();
+    it.setMaxDepth(it.getLeafDepth() - 1);  // the tiles above the leaves
+    for (; it; ++it) {
+        if (!(*it < limit)) continue;
+        openvdb::CoordBBox box;
+        it.getBoundingBox(box);
+        zone->tree().fill(box, true, true);
+    }
+    if (reach > 0)
+        openvdb::tools::dilateActiveValues(zone->tree(), reach, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                           openvdb::tools::EXPAND_TILES);
+    return zone;
+}
 
 void addPart(PartMeasure& into, const PartMeasure& p, bool first) {
     into.area += p.area;
@@ -245,11 +301,12 @@ void addPart(PartMeasure& into, const PartMeasure& p, bool first) {
 // Per component sums over triangles, in triangle order (deterministic).
 // `vertexInfo` empty: no thin/thick split. `pointArea`: the leaf area counted
 // from the points per component (meshComponents' labels), empty: none.
-AreaMeasure measureTriangles(const TriangleMesh& mesh, const std::vector<VertexInfo>& vertexInfo,
-                             double eps, LeafAreaMethod leafMethod, const std::vector<double>& pointArea = {}) {
+// `label`, `count`: meshComponents' labels of the triangles.
+// `medial`: the sheet normals are known (sheetNormals), so is the medial estimate.
+AreaMeasure measureTriangles(const TriangleMesh& mesh, const std::vector<int>& label, int count,
+                             const std::vector<VertexInfo>& vertexInfo, double eps, LeafAreaMethod leafMethod,
+                             bool medial, const std::vector<double>& pointArea = {}) {
     AreaMeasure out;
-    std::vector<int> label;
-    const int count = meshComponents(mesh, label);
     std::vector<PartMeasure> parts(count);
     std::vector<bool> seen(count, false);
     std::vector<Vec3> origin(count);  // a local origin per component, against cancellation
@@ -283,15 +340,17 @@ AreaMeasure measureTriangles(const TriangleMesh& mesh, const std::vector<VertexI
             continue;
         }
         const Vec3 m[3] = {vi[0]->medial, vi[1]->medial, vi[2]->medial};
-        const Vec3 am = 0.5 * (m[1] - m[0]).cross(m[2] - m[0]);
-        // project the moved triangle onto the sheet's tangent plane (normal
-        // oriented to the triangle's side): the rim's images, a band across
-        // the sheet's noisy thickness, then add nothing
-        Vec3 ns = Vec3::Zero();
-        for (int k = 0; k < 3; ++k) ns += vi[k]->sheet.dot(av) >= 0 ? vi[k]->sheet : Vec3(-vi[k]->sheet);
-        ns = ns.norm() > 0 ? Vec3(ns.normalized()) : Vec3(av / a);
         p.thinArea += a;
-        p.leafAreaMedial += 0.5 * am.dot(ns);
+        if (medial) {
+            // project the moved triangle onto the sheet's tangent plane (normal
+            // oriented to the triangle's side): the rim's images, a band across
+            // the sheet's noisy thickness, then add nothing
+            const Vec3 am = 0.5 * (m[1] - m[0]).cross(m[2] - m[0]);
+            Vec3 ns = Vec3::Zero();
+            for (int k = 0; k < 3; ++k) ns += vi[k]->sheet.dot(av) >= 0 ? vi[k]->sheet : Vec3(-vi[k]->sheet);
+            ns = ns.norm() > 0 ? Vec3(ns.normalized()) : Vec3(av / a);
+            p.leafAreaMedial += 0.5 * am.dot(ns);
+        }
         p.thinVolume += prismVolume(v, m);
         ++p.thinTriangles;
     }
@@ -367,7 +426,9 @@ int meshComponents(const TriangleMesh& mesh, std::vector<int>& label) {
 AreaMeasure measureMesh(const TriangleMesh& mesh) {
     if (mesh.triangles.empty()) throw InputError("the mesh has no triangles");
     const auto start = std::chrono::steady_clock::now();
-    AreaMeasure m = measureTriangles(mesh, {}, 0.0, LeafAreaMethod::Medial);
+    std::vector<int> label;
+    const int count = meshComponents(mesh, label);
+    AreaMeasure m = measureTriangles(mesh, label, count, {}, 0.0, LeafAreaMethod::Medial, false);
     m.scale = 1.0;
     m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return m;
@@ -395,7 +456,9 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     ms.iso = 0.0;
     ms.adaptivity = settings.adaptivity;
     ms.normalized = true;
+    if (interrupter) interrupter->start("Extracting the surface");
     const TriangleMesh mesh = extractMesh(volume, ms);  // normalized units
+    if (interrupter) interrupter->end();
 
     // Area-weighted normals, the fallback where the grid's gradient vanishes.
     std::vector<Vec3> meshNormal(mesh.vertices.size(), Vec3::Zero());
@@ -411,6 +474,18 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     // march far enough to reach the threshold through a noisy, obliquely hit
     // thick wall: (1 + thickDepth) eps, + eps / 2, + 2 voxels
     const int steps = int(std::ceil(((1.5 + settings.thickDepth) * eps + 2 * dx) / step));
+    // A point on a solid's surface reaches the solid's deep inside (f
+    // below the limit) within thickDepth eps, + 2 voxels for noise, and f
+    // stays that low for a while; how long (up to kPointDeepRunMax eps)
+    // grades the point from thin to thick (src/point_area.h).
+    const int enough = int(std::ceil(kPointDeepRunMax * eps / step));
+    const int pointSteps = int(std::ceil((settings.thickDepth * eps + 2 * dx) / step)) + enough - 1;
+    // the zone covers the longer march, + 2 voxels: a sample's support lies
+    // within 2 of the voxel its march starts in
+    if (interrupter) interrupter->start("Finding the deep inside");
+    const auto zone = deepZone(grid, float(depthLimit),
+                               int(std::ceil(std::max(steps, pointSteps) * step / dx)) + 2);
+    if (interrupter) interrupter->end();
     std::vector<VertexInfo> info(mesh.vertices.size());
     std::atomic<bool> cancelled{false};
     if (interrupter) interrupter->start("Classifying thin and thick surface");
@@ -421,7 +496,7 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
             cancelled = true;
             return;
         }
-        const GridProbe probe(grid);
+        const GridProbe probe(grid, zone.get());
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             const Vec3& x = mesh.vertices[i];
             const Vec3 g = probe.gradient(x);
@@ -432,8 +507,7 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
             } else {
                 n = meshNormal[i].norm() > 0 ? meshNormal[i].normalized() : Vec3(0, 0, 1);
             }
-            const double fmin = probe.minimumAlong(x, -n, steps, step, depthLimit);
-            info[i].thick = fmin < depthLimit;
+            info[i].thick = probe.mayGoDeep(x) && probe.minimumAlong(x, -n, steps, step, depthLimit) < depthLimit;
             info[i].normal = n;
             // f = dist - eps: the sheet point nearest x lies eps + f(x) below it.
             info[i].medial = x - (eps + f0) * n;
@@ -442,28 +516,27 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     if (interrupter) interrupter->end();
     if (cancelled) throw Interrupted();
 
-    const double layer = sheetNormals(info, eps);
     std::vector<double> pointArea;
     PointAreaResult counted;
+    if (interrupter) interrupter->start("Labelling components");
+    std::vector<int> label;
+    const int count = meshComponents(mesh, label);
+    if (interrupter) interrupter->end();
     if (settings.leafMethod == LeafAreaMethod::Points && !volume.cloudPoints.empty()) {
-        std::vector<int> label;
-        const int count = meshComponents(mesh, label);
         std::vector<SheetVertex> sheet(mesh.vertices.size());
         for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
             for (int k = 0; k < 3; ++k) sheet[mesh.triangles[t][k]].component = label[t];
         for (std::size_t i = 0; i < info.size(); ++i) sheet[i].medial = info[i].medial;
-        // A point on a solid's surface reaches the solid's deep inside (f
-        // below the limit) within thickDepth eps, + 2 voxels for noise, and
-        // f stays that low for a while; how long (up to kPointDeepRunMax
-        // eps) grades the point from thin to thick (src/point_area.h).
-        const int enough = int(std::ceil(kPointDeepRunMax * eps / step));
-        const int pointSteps = int(std::ceil((settings.thickDepth * eps + 2 * dx) / step)) + enough - 1;
+        // an accessor per thread
+        tbb::enumerable_thread_specific<GridProbe> probes(std::cref(grid), zone.get());
         ModelProbe model;
         model.deepRun = [&](const Vec3& x, const Vec3& dir) {
-            return GridProbe(grid).runBelowAlong(x, dir, pointSteps, step, depthLimit, enough) * step / eps;
+            const GridProbe& probe = probes.local();
+            if (!probe.mayGoDeep(x)) return 0.0;
+            return probe.runBelowAlong(x, dir, pointSteps, step, depthLimit, enough) * step / eps;
         };
-        model.inside = [&](const Vec3& x) { return GridProbe(grid).coarse(x) < 0; };
-        counted = pointLeafArea(volume.cloudPoints, model, sheet, count, settings.pointRadius * eps, eps);
+        model.inside = [&](const Vec3& x) { return probes.local().coarse(x) < 0; };
+        counted = pointLeafArea(volume.cloudPoints, model, sheet, count, settings.pointRadius * eps, eps, interrupter);
         // no leaf wide enough to measure the density in: nothing to count against
         if (counted.interiorPoints > 0) pointArea = counted.area;
     }
@@ -472,7 +545,20 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     const LeafAreaMethod leafMethod = settings.leafMethod == LeafAreaMethod::Points && pointArea.empty()
                                           ? LeafAreaMethod::Medial
                                           : settings.leafMethod;
-    AreaMeasure m = measureTriangles(mesh, info, eps, leafMethod, pointArea);
+    // the medial estimate needs the sheet's normal at every thin vertex
+    // (~8% of the time with the points estimator): only when it is the
+    // answer or asked for
+    const bool medial = leafMethod == LeafAreaMethod::Medial || settings.compareEstimators;
+    double layer = 0;
+    if (medial) {
+        if (interrupter) interrupter->start("Sheet normals");
+        layer = sheetNormals(info, eps);
+        if (interrupter) interrupter->end();
+    }
+    if (interrupter) interrupter->start("Measuring triangles");
+    AreaMeasure m = measureTriangles(mesh, label, count, info, eps, leafMethod, medial, pointArea);
+    m.hasMedial = medial;
+    if (interrupter) interrupter->end();
     m.leafMethod = leafMethod;
     m.pointsCounted = counted.thinPoints;
     m.pointsInterior = counted.interiorPoints;

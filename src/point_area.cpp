@@ -1,11 +1,15 @@
 // The one-sided leaf area counted from the points (see point_area.h).
 #include "point_area.h"
 
+#include "cloudsdf/error.h"
+
 #include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 namespace cloudsdf {
@@ -22,12 +26,34 @@ constexpr std::size_t kSmoothing = 32;
 constexpr std::size_t kNeighbours = 48;
 constexpr std::size_t kMaxNeighbours = 256;
 
+// A phase of the count, named to the interrupter (progress, and the bench's
+// timings): body(begin, end) over [0, n) in parallel chunks of `grain`,
+// polling between chunks.
 template <class Body>
-void forEach(std::size_t n, std::size_t grain, const Body& body) {
+void parallelPhase(openvdb::util::NullInterrupter* interrupter, const char* name, std::size_t n,
+                   std::size_t grain, const Body& body) {
+    if (interrupter) interrupter->start(name);
+    std::atomic<bool> cancelled{false};
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain), [&](const tbb::blocked_range<std::size_t>& r) {
-        Neighbours nb;
-        for (std::size_t i = r.begin(); i != r.end(); ++i) body(i, nb);
+        if (cancelled || (interrupter && interrupter->wasInterrupted(int(100.0 * double(r.begin()) / double(n))))) {
+            cancelled = true;
+            return;
+        }
+        body(r.begin(), r.end());
     });
+    if (interrupter) interrupter->end();
+    if (cancelled) throw Interrupted();
+}
+
+// The same for serial work (index builds, copies), for the timings.
+template <class Body>
+auto serialPhase(openvdb::util::NullInterrupter* interrupter, const char* name, const Body& body) {
+    if (interrupter) interrupter->start(name);
+    struct End {
+        openvdb::util::NullInterrupter* i;
+        ~End() { if (i) i->end(); }
+    } end{interrupter};
+    return body();
 }
 
 // A monotone stand-in for atan2(y, x), in [0, 4): each quadrant maps onto a
@@ -37,6 +63,45 @@ double diamondAngle(double x, double y) {
     if (s == 0) return 0;
     if (y >= 0) return x >= 0 ? y / s : 1 - x / s;
     return x < 0 ? 2 - y / s : 3 + x / s;
+}
+
+// The widest angle (diamondAngle units: 1 = 90 degrees) between
+// consecutive neighbours of point i around it, in the plane of normal n --
+// exact wherever it exceeds a quarter unit: gaps within one of 16 sectors
+// are narrower, so only the gaps from one occupied sector's last angle to
+// the next one's first can be wider (no sort).
+double widestGap(const std::vector<Vec3>& points, std::size_t i, const Vec3& n, const Neighbours& nb) {
+    constexpr int kSectors = 16;
+    double first[kSectors], last[kSectors];
+    std::fill(first, first + kSectors, std::numeric_limits<double>::infinity());
+    std::fill(last, last + kSectors, -std::numeric_limits<double>::infinity());
+    const Vec3 u = n.unitOrthogonal(), w = n.cross(u);
+    for (const auto& [j, d2] : nb) {
+        if (j == i) continue;
+        const Vec3 d = points[j] - points[i];
+        const double a = diamondAngle(d.dot(u), d.dot(w));
+        const int s = std::min(kSectors - 1, int(a * (kSectors / 4)));
+        first[s] = std::min(first[s], a);
+        last[s] = std::max(last[s], a);
+    }
+    double gap = 0, previous = 0;
+    int firstSector = -1;
+    for (int s = 0; s < kSectors; ++s) {
+        if (!(first[s] <= last[s])) continue;
+        if (firstSector < 0) firstSector = s;
+        else gap = std::max(gap, first[s] - previous);
+        previous = last[s];
+    }
+    if (firstSector < 0) return 4;
+    return std::max(gap, first[firstSector] + 4 - previous);  // around through 0
+}
+
+// Moves the k nearest of `nb` (ties by index) to its front, in no
+// particular order; returns the k-th squared distance.
+double selectNearest(Neighbours& nb, std::size_t k) {
+    auto closer = [](const auto& a, const auto& b) { return a.second < b.second || (a.second == b.second && a.first < b.first); };
+    std::nth_element(nb.begin(), nb.begin() + std::ptrdiff_t(k - 1), nb.end(), closer);
+    return nb[k - 1].second;
 }
 
 // The plane through p's neighbours `nb` (PCA): unit normal, and their
@@ -57,15 +122,42 @@ Vec3 planeNormal(const std::vector<Vec3>& points, const Vec3& p, const Neighbour
     return eig.eigenvectors().col(0);
 }
 
+// The points in Morton (Z-curve) order of their 1024^3 cells in the bounding
+// box: neighbours in space then lie near in memory, which every search
+// below reads (a scan's own order is near in space only along its lines).
+std::vector<Vec3> spatialOrder(const PointCloud& cloud) {
+    Vec3 lo = cloud[0], hi = cloud[0];
+    for (const Vec3& p : cloud) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    const double extent = std::max((hi - lo).maxCoeff(), 1e-300);
+    auto spread = [](std::uint64_t v) {  // 10 bits to every third of 30
+        v = (v | (v << 16)) & 0x030000FFull;
+        v = (v | (v << 8)) & 0x0300F00Full;
+        v = (v | (v << 4)) & 0x030C30C3ull;
+        return (v | (v << 2)) & 0x09249249ull;
+    };
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> key(cloud.size());
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+        std::uint64_t m = 0;
+        for (int d = 0; d < 3; ++d)
+            m |= spread(std::uint64_t(std::clamp((cloud[i][d] - lo[d]) / extent * 1024.0, 0.0, 1023.0))) << d;
+        key[i] = {m, std::uint32_t(i)};
+    }
+    tbb::parallel_sort(key.begin(), key.end());  // distinct pairs: one order
+    std::vector<Vec3> sorted(cloud.size());
+    for (std::size_t i = 0; i < cloud.size(); ++i) sorted[i] = cloud[key[i].second];
+    return sorted;
+}
+
 }  // namespace
 
-PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
+PointAreaResult pointLeafArea(const PointCloud& cloud, const ModelProbe& model,
                               const std::vector<SheetVertex>& vertices, int components, double radius,
-                              double eps) {
+                              double eps, openvdb::util::NullInterrupter* interrupter) {
     PointAreaResult out;
     out.area.assign(std::size_t(std::max(components, 0)), 0.0);
-    if (points.empty() || vertices.empty()) return out;
-    const PointIndex index(points);
+    if (cloud.empty() || vertices.empty()) return out;
+    const std::vector<Vec3> points = serialPhase(interrupter, "Ordering the points", [&] { return spatialOrder(cloud); });
+    const PointIndex index = serialPhase(interrupter, "Indexing the points", [&] { return PointIndex(points, radius); });
 
     // Each point's plane, from its kNeighbours nearest points (or, where
     // those lie closer than R, from points across the disk of radius R), and
@@ -76,41 +168,25 @@ PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
     std::vector<double> spread(points.size(), 0.0);
     std::vector<char> boundary(points.size(), 0);
     std::vector<double> kth(points.size(), 0.0);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 512),
-                      [&](const tbb::blocked_range<std::size_t>& range) {
+    parallelPhase(interrupter, "Fitting the points' planes", points.size(), 512,
+                  [&](std::size_t begin, std::size_t end) {
         Neighbours nb;
-        std::vector<double> angle;
-        double guess = 0;  // the last point's k-th distance: neighbours in the cloud are near in space
-        for (std::size_t i = range.begin(); i != range.end(); ++i) {
-            guess = kth[i] = index.nearestWithin(points[i], kNeighbours, 1.05 * guess, nb);
-            if (kth[i] < radius) {
-                // a dense cloud: 48 points span too little of a noisy sheet
-                // to give its plane, so take the disk of radius R (at most
-                // its kMaxNeighbours nearest points)
-                index.within(points[i], radius, nb);
-                if (nb.size() > kMaxNeighbours) {
-                    auto closer = [](const auto& a, const auto& b) {
-                        return a.second < b.second || (a.second == b.second && a.first < b.first);
-                    };
-                    std::nth_element(nb.begin(), nb.begin() + kMaxNeighbours, nb.end(), closer);
-                    nb.resize(kMaxNeighbours);
-                }
+        double guess = 0;  // the last point's k-th distance: points in the (spatial) order are near
+        for (std::size_t i = begin; i != end; ++i) {
+            // a dense cloud: 48 points span too little of a noisy sheet to
+            // give its plane, so where they lie within R take the disk of
+            // radius R (at most its kMaxNeighbours nearest points)
+            index.within(points[i], radius, nb);
+            if (nb.size() >= kNeighbours) {
+                kth[i] = 0;  // < R: the median below needs only how many are
+                if (nb.size() > kMaxNeighbours) selectNearest(nb, kMaxNeighbours), nb.resize(kMaxNeighbours);
+            } else {
+                guess = kth[i] = index.nearestWithin(points[i], kNeighbours, std::max(1.05 * guess, radius), nb);
             }
             if (nb.size() < 4) continue;
             const Vec3 n = planeNormal(points, points[i], nb, spread[i]);
             normal[i] = n;
-            const Vec3 u = n.unitOrthogonal(), w = n.cross(u);
-            angle.resize(nb.size());
-            std::size_t count = 0;
-            for (const auto& [j, d2] : nb) {
-                if (j == i) continue;
-                const Vec3 d = points[j] - points[i];
-                angle[count++] = diamondAngle(d.dot(u), d.dot(w));
-            }
-            std::sort(angle.begin(), angle.begin() + std::ptrdiff_t(count));
-            double gap = angle[0] + 4 - angle[count - 1];
-            for (std::size_t k = 1; k < count; ++k) gap = std::max(gap, angle[k] - angle[k - 1]);
-            boundary[i] = gap > 1.0;  // 90 degrees
+            boundary[i] = widestGap(points, i, n, nb) > 1.0;  // 90 degrees
         }
     });
 
@@ -135,32 +211,34 @@ PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
     // Points outside the model (outliers the filter removed) count nowhere.
     std::vector<double> thickness(points.size(), 0.0);
     std::vector<char> thick(points.size(), 0), skip(points.size(), 0);
-    forEach(points.size(), 1024, [&](std::size_t i, Neighbours&) {
-        const Vec3& n = normal[i];
-        if (n.squaredNorm() == 0) return;
-        const double run = std::max(model.deepRun(points[i], n), model.deepRun(points[i], -n));
-        thickness[i] = std::clamp((run - 0.4) / 0.8, 0.0, 1.0);
-        thick[i] = thickness[i] >= 0.5;
+    parallelPhase(interrupter, "Grading thick points", points.size(), 1024, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i != end; ++i) {
+            const Vec3& n = normal[i];
+            if (n.squaredNorm() == 0) continue;
+            const double run = std::max(model.deepRun(points[i], n), model.deepRun(points[i], -n));
+            thickness[i] = std::clamp((run - 0.4) / 0.8, 0.0, 1.0);
+            thick[i] = thickness[i] >= 0.5;
+        }
     });
-    forEach(points.size(), 4096, [&](std::size_t i, Neighbours&) {
-        skip[i] = thickness[i] >= 1.0 || !model.inside(points[i]);
+    parallelPhase(interrupter, "Grading thick points", points.size(), 4096, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i != end; ++i) skip[i] = thickness[i] >= 1.0 || !model.inside(points[i]);
     });
     std::vector<std::uint32_t> thickPoints;
     for (std::size_t i = 0; i < points.size(); ++i)
         if (thickness[i] >= 1.0) thickPoints.push_back(std::uint32_t(i));
-    {
+    serialPhase(interrupter, "Grading thick points", [&] {
         Neighbours nb;  // serial: a few thousand searches, and no two threads write one flag
         for (std::uint32_t t : thickPoints) {
             index.within(points[t], radius, nb);
             for (const auto& [j, d2] : nb) skip[j] = 1;
         }
-    }
+    });
 
     // Each thin point belongs to the component of the nearest moved vertex.
     std::vector<Vec3> medial;
     medial.reserve(vertices.size());
     for (const SheetVertex& v : vertices) medial.push_back(v.medial);
-    const PointIndex vertexIndex(std::move(medial));
+    const PointIndex vertexIndex = serialPhase(interrupter, "Indexing the points", [&] { return PointIndex(std::move(medial), eps); });
     std::vector<Vec3> thin, thinNormal;
     std::vector<double> thinSpread, thinWeight;
     std::vector<int> thinLabel;
@@ -174,16 +252,14 @@ PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
     out.thinPoints = thin.size();
     if (thin.empty()) return out;
     thinLabel.resize(thin.size());
-    forEach(thin.size(), 4096, [&](std::size_t i, Neighbours&) {
-        thinLabel[i] = vertices[vertexIndex.nearest(thin[i]).first].component;
+    parallelPhase(interrupter, "Labelling thin points", thin.size(), 4096, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i != end; ++i) thinLabel[i] = vertices[vertexIndex.nearest(thin[i]).first].component;
     });
-    const PointIndex thinIndex(thin);
 
     // The density disks must reach neither past an edge nor into a thick part.
     std::vector<Vec3> edge;
     for (std::size_t i = 0; i < points.size(); ++i)
         if ((boundary[i] && !skip[i]) || thick[i]) edge.push_back(points[i]);
-    const PointIndex edgeIndex(std::move(edge));
 
     std::vector<double> sorted = thinSpread;
     std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
@@ -196,6 +272,9 @@ PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
     // the leaf's points and in its density).
     const double margin = radius + 4.5 * out.noise;
     const double slab = std::max(eps, 4.5 * out.noise);
+    const double reach = std::sqrt(radius * radius + slab * slab);
+    const PointIndex edgeIndex = serialPhase(interrupter, "Indexing the points", [&] { return PointIndex(std::move(edge), margin); });
+    const PointIndex thinIndex = serialPhase(interrupter, "Indexing the points", [&] { return PointIndex(thin, reach); });
 
     // The area per point where the disk lies on the sheet, from the n
     // neighbours in its cylinder: pi R^2 / (n + 1). For points scattered at
@@ -204,17 +283,20 @@ PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
     // 1 / rho by ~1 / lambda.
     const double disk = kPi * radius * radius;
     std::vector<double> cell(thin.size(), -1.0);  // < 0: not interior
-    forEach(thin.size(), 1024, [&](std::size_t i, Neighbours& nb) {
-        const Vec3& p = thin[i];
-        if (edgeIndex.nearest(p).second <= margin * margin) return;
-        thinIndex.within(p, std::sqrt(radius * radius + slab * slab), nb);
-        int count = 0;
-        for (const auto& [j, d2] : nb) {
-            if (j == i) continue;
-            const double h = thinNormal[i].dot(thin[j] - p);
-            if (std::abs(h) <= slab && d2 - h * h <= radius * radius) ++count;
+    parallelPhase(interrupter, "Measuring the point density", thin.size(), 1024, [&](std::size_t begin, std::size_t end) {
+        Neighbours nb;
+        for (std::size_t i = begin; i != end; ++i) {
+            const Vec3& p = thin[i];
+            if (edgeIndex.anyWithin(p, margin)) continue;
+            thinIndex.within(p, reach, nb);
+            int count = 0;
+            for (const auto& [j, d2] : nb) {
+                if (j == i) continue;
+                const double h = thinNormal[i].dot(thin[j] - p);
+                if (std::abs(h) <= slab && d2 - h * h <= radius * radius) ++count;
+            }
+            cell[i] = disk / (count + 1);
         }
-        cell[i] = disk / (count + 1);
     });
     std::vector<Vec3> interior;
     std::vector<double> interiorCell;
@@ -228,16 +310,25 @@ PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
     out.interiorPoints = interior.size();
     if (interior.empty()) return out;  // no sheet wider than 2 margin: nothing to count against
     out.meanDensity = double(interior.size()) / cellSum;
-    const PointIndex interiorIndex(std::move(interior));
+    const PointIndex interiorIndex = serialPhase(interrupter, "Indexing the points", [&] {
+        // cells twice the reach of the kSmoothing nearest at that density:
+        // the points near an edge look farther (measured: as fast as a
+        // kd-tree, and 20% faster than cells of the reach itself)
+        return PointIndex(std::move(interior), 2 * std::sqrt(double(kSmoothing) / (kPi * out.meanDensity)));
+    });
 
     // Every thin point stands for the mean area per point of the nearest
     // interior points (the density varies across a real scan).
     std::vector<double> share(thin.size(), 0.0);
-    forEach(thin.size(), 1024, [&](std::size_t i, Neighbours& nb) {
-        interiorIndex.nearest(thin[i], kSmoothing, nb);
-        double sum = 0;
-        for (const auto& [j, d2] : nb) sum += interiorCell[j];
-        share[i] = sum / double(nb.size());
+    parallelPhase(interrupter, "Sharing the density out", thin.size(), 1024, [&](std::size_t begin, std::size_t end) {
+        Neighbours nb;
+        double guess = 0;  // the last point's distance
+        for (std::size_t i = begin; i != end; ++i) {
+            guess = interiorIndex.nearestWithin(thin[i], kSmoothing, 1.05 * guess, nb);
+            double sum = 0;
+            for (const auto& [j, d2] : nb) sum += interiorCell[j];
+            share[i] = sum / double(nb.size());
+        }
     });
     for (std::size_t i = 0; i < thin.size(); ++i) out.area[std::size_t(thinLabel[i])] += thinWeight[i] * share[i];
     return out;

@@ -11,9 +11,11 @@
 // density is estimated only where it is unbiased -- the interior, where a
 // disk of radius R around a point lies wholly on the sheet -- and carried
 // from there to the points near the edges.
+#include "cell_grid.h"
 #include "cloudsdf/cloud.h"
 
 #include <nanoflann.hpp>
+#include <openvdb/util/NullInterrupter.h>
 
 #include <algorithm>
 #include <cmath>
@@ -21,16 +23,22 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <utility>
 #include <vector>
 
 namespace cloudsdf {
 
-/// A kd-tree over a copy of some points: nearest point, points within a radius.
+/// The searches of the count over a copy of some points: a CellGrid for
+/// reaches up to kGridReach cells, a kd-tree (nanoflann, built on first
+/// need) beyond, where a far query would scan many cells.
 class PointIndex {
 public:
-    using Neighbours = std::vector<std::pair<std::uint32_t, double>>;  ///< (index, squared distance)
-    explicit PointIndex(std::vector<Vec3> points) : points_(std::move(points)) { tree_.buildIndex(); }
+    using Neighbours = CellGrid::Neighbours;
+    /// cell: the reach most queries will ask for
+    PointIndex(std::vector<Vec3> points, double cell)
+        : points_(std::move(points)), cell_(cell), grid_(points_, cell) {}
     PointIndex(const PointIndex&) = delete;
     PointIndex& operator=(const PointIndex&) = delete;
     bool empty() const { return points_.empty(); }
@@ -41,33 +49,19 @@ public:
         if (points_.empty()) return {i, d2};
         nanoflann::KNNResultSet<double, std::uint32_t> result(1);
         result.init(&i, &d2);
-        tree_.findNeighbors(result, x.data(), nanoflann::SearchParams());
+        tree().findNeighbors(result, x.data(), nanoflann::SearchParams());
         return {i, d2};
     }
-    /// The k nearest points (fewer if there are fewer), nearest first.
-    void nearest(const Vec3& x, std::size_t k, Neighbours& out) const {
-        k = std::min(k, points_.size());
-        std::vector<std::uint32_t> index(k);
-        std::vector<double> d2(k);
-        nanoflann::KNNResultSet<double, std::uint32_t> result(k);
-        result.init(index.data(), d2.data());
-        if (k) tree_.findNeighbors(result, x.data(), nanoflann::SearchParams());
-        out.resize(result.size());
-        for (std::size_t j = 0; j < out.size(); ++j) out[j] = {index[j], d2[j]};
-    }
-    /// The same k nearest (ties by index, nearest first), by radius searches
-    /// starting at `guess` (<= 0: none; a good one saves most of the cost).
-    /// Returns the k-th distance, the next query's guess.
+    /// The k nearest points (ties by index, in no particular order), by
+    /// radius searches starting at `guess` (<= 0: none; a good one saves
+    /// most of the cost). Returns the k-th distance, the next query's guess.
     double nearestWithin(const Vec3& x, std::size_t k, double guess, Neighbours& out) const {
         k = std::min(k, points_.size());
         if (k == 0) {
             out.clear();
             return 0;
         }
-        if (!(guess > 0)) {
-            nearest(x, k, out);
-            guess = std::sqrt(out.back().second) * 1.0001 + 1e-12;
-        }
+        if (!(guess > 0)) guess = cell_;
         for (;; guess *= 1.5) {
             within(x, guess, out);
             if (out.size() >= k) break;
@@ -75,18 +69,33 @@ public:
         auto closer = [](const auto& a, const auto& b) { return a.second < b.second || (a.second == b.second && a.first < b.first); };
         std::nth_element(out.begin(), out.begin() + std::ptrdiff_t(k - 1), out.end(), closer);
         out.resize(k);
-        std::sort(out.begin(), out.end(), closer);
         return std::sqrt(out.back().second);
     }
-    /// Every point closer than `radius`, in the tree's (deterministic) order.
+    /// Every point closer than `radius`, in a deterministic order.
     void within(const Vec3& x, double radius, Neighbours& out) const {
+        if (radius <= kGridReach * cell_) return grid_.within(x, radius, out);
         out.clear();
         if (points_.empty()) return;
         nanoflann::RadiusResultSet<double, std::uint32_t> result(radius * radius, out);
-        tree_.findNeighbors(result, x.data(), nanoflann::SearchParams(32, 0, false));
+        tree().findNeighbors(result, x.data(), nanoflann::SearchParams(32, 0, false));
+    }
+    /// Whether any point lies closer than `radius` (stops at the first found).
+    bool anyWithin(const Vec3& x, double radius) const {
+        if (radius <= kGridReach * cell_) return grid_.anyWithin(x, radius);
+        if (points_.empty()) return false;
+        struct First {  // a nanoflann result set that wants one point
+            double radius2;
+            bool found = false;
+            bool full() const { return true; }
+            bool addPoint(double d2, std::uint32_t) { return !(found = d2 < radius2); }
+            double worstDist() const { return radius2; }
+        } first{radius * radius};
+        tree().findNeighbors(first, x.data(), nanoflann::SearchParams(32, 0, false));
+        return first.found;
     }
 
 private:
+    static constexpr double kGridReach = 3;
     struct Adaptor {
         const std::vector<Vec3>* points;
         std::size_t kdtree_get_point_count() const { return points->size(); }
@@ -95,9 +104,19 @@ private:
     };
     using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Adaptor>, Adaptor, 3,
                                                      std::uint32_t>;
+    const Tree& tree() const {
+        std::call_once(treeBuilt_, [this] {
+            tree_ = std::make_unique<Tree>(3, adaptor_, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+            tree_->buildIndex();
+        });
+        return *tree_;
+    }
     std::vector<Vec3> points_;
+    double cell_;
+    CellGrid grid_;
     Adaptor adaptor_{&points_};
-    Tree tree_{3, adaptor_, nanoflann::KDTreeSingleIndexAdaptorParams(10)};
+    mutable std::once_flag treeBuilt_;
+    mutable std::unique_ptr<Tree> tree_;
 };
 
 /// What the count needs to know of one vertex of the measured surface.
@@ -131,8 +150,10 @@ struct PointAreaResult {
 /// @param components number of connected components
 /// @param radius     R of the density disks (at least; a sparse cloud gets wider ones)
 /// @param eps        the model's eps
+/// @param interrupter polled between chunks of work; its start() names each phase
+/// @throw Interrupted
 PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
                               const std::vector<SheetVertex>& vertices, int components, double radius,
-                              double eps);
+                              double eps, openvdb::util::NullInterrupter* interrupter = nullptr);
 
 }  // namespace cloudsdf

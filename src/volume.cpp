@@ -317,6 +317,7 @@ openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double v
 
 PointCloud readPoints(const openvdb::points::PointDataGrid& grid) {
     PointCloud points;
+    points.reserve(std::size_t(openvdb::points::pointCount(grid.tree())));
     const auto& xform = grid.transform();
     for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
         const auto& array = leaf->constAttributeArray("P");
@@ -353,7 +354,7 @@ void writeVolume(const std::string& path, const SdfVolume& volume) {
     out.commit();
 }
 
-SdfVolume readVolume(const std::string& path, bool withCloud) {
+SdfVolume readVolume(const std::string& path, bool withPoints) {
     openvdb::initialize();
     SdfVolume volume;
     {
@@ -372,11 +373,11 @@ SdfVolume readVolume(const std::string& path, bool withCloud) {
         } catch (const InputError& e) {
             throw InputError(path + ": " + e.what());
         }
-        if (file.hasGrid("surface_points")) {
+        if (withPoints && file.hasGrid("surface_points")) {
             auto pts = openvdb::gridPtrCast<openvdb::points::PointDataGrid>(file.readGrid("surface_points"));
             if (pts) volume.surfacePoints = readPoints(*pts);
         }
-        if (withCloud && file.hasGrid("points")) {
+        if (withPoints && file.hasGrid("points")) {
             auto pts = openvdb::gridPtrCast<openvdb::points::PointDataGrid>(file.readGrid("points"));
             if (pts) volume.cloudPoints = readPoints(*pts);
         }

@@ -228,7 +228,9 @@ TEST(MeasurePipeline, DiskFromPointsWithinTwoPercent) {
     const auto disk = makeDisk(r);
     for (double noise : {0.0, 0.002}) {
         const SdfVolume v = convertClean(disk->sample(sampling(2e4, noise)), 256);
-        const AreaMeasure m = measureVolume(v);
+        MeasureSettings compare;  // for the medial figure printed
+        compare.compareEstimators = true;
+        const AreaMeasure m = measureVolume(v, compare);
         const double A = M_PI * r * r;
         std::printf("disk from %zu points, noise %.3f @256: points %+.3f%% medial %+.3f%% steiner %+.3f%%, "
                     "thick %.3g of S\n",
@@ -250,7 +252,9 @@ TEST(MeasurePipeline, PlantLeafAreaWithinThreePercentAt256And512) {
         const auto start = std::chrono::steady_clock::now();
         const SdfVolume v = convertClean(cloud, res);
         const double convertSecs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        const AreaMeasure m = measureVolume(v);
+        MeasureSettings compare;  // for the medial figure printed
+        compare.compareEstimators = true;
+        const AreaMeasure m = measureVolume(v, compare);
         std::printf("plant from %zu points @%d: leaf points %+.3f%% medial %+.3f%% steiner %+.3f%%, thick %.4f "
                     "(stalk %.4f), convert %.1fs, measure %.3fs\n",
                     cloud.size(), res, 100 * rel(m.cloudArea(m.total.leafArea), t.leafArea),
@@ -275,8 +279,10 @@ TEST(MeasurePipeline, PointsLeafAreaResistsNoiseThatWidensTheMesh) {
     ASSERT_EQ(v.cloudPoints.size(), std::size_t(v.info.pointsIn));
     MeasureSettings points;
     points.leafMethod = LeafAreaMethod::Points;
+    points.compareEstimators = true;
     const AreaMeasure m = measureVolume(v, points);
     const double leaf = m.cloudArea(m.total.leafArea);
+    ASSERT_TRUE(m.hasMedial);
     std::printf("plant, noise 0.004 @256: points %+.2f%% (medial %+.2f%%), %zu of %zu points counted, "
                 "%zu interior, noise %.4f\n",
                 100 * rel(leaf, t.leafArea), 100 * rel(m.cloudArea(m.total.leafAreaMedial), t.leafArea),
@@ -284,6 +290,14 @@ TEST(MeasurePipeline, PointsLeafAreaResistsNoiseThatWidensTheMesh) {
     EXPECT_EQ(m.leafMethod, LeafAreaMethod::Points);
     EXPECT_NEAR(leaf, t.leafArea, 0.05 * t.leafArea);
     EXPECT_GT(m.cloudArea(m.total.leafAreaMedial), 1.08 * t.leafArea);  // what it replaces here
+    // without the comparison: the same answer, and no medial figure
+    MeasureSettings quick = points;
+    quick.compareEstimators = false;
+    const AreaMeasure alone = measureVolume(v, quick);
+    EXPECT_FALSE(alone.hasMedial);
+    EXPECT_EQ(alone.total.leafArea, m.total.leafArea);
+    EXPECT_EQ(alone.total.leafAreaMedial, 0.0);
+    EXPECT_EQ(alone.total.thickArea, m.total.thickArea);
     // the stalk's points are not counted: about the leaves' share of the cloud
     const double leafShare = t.leafArea / t.area;
     EXPECT_NEAR(double(m.pointsCounted) / double(v.cloudPoints.size()), leafShare, 0.05);

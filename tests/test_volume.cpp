@@ -146,7 +146,10 @@ TEST(Volume, FileRoundTripKeepsValuesAndMetadata) {
     double worst = 0;
     for (std::size_t i = 0; i < before.size(); ++i) worst = std::max(worst, (before[i] - after[i]).norm());
     EXPECT_LT(worst, 1e-6);
-    EXPECT_TRUE(readVolume(dir.file("s.vdb")).cloudPoints.empty());  // only when asked for
+    const SdfVolume plain = readVolume(dir.file("s.vdb"));  // the points only when asked for
+    EXPECT_TRUE(plain.cloudPoints.empty());
+    EXPECT_TRUE(plain.surfacePoints.empty());
+    EXPECT_EQ(plain.info.surfacePoints, v.info.surfacePoints);  // the count is metadata
     EXPECT_DOUBLE_EQ(back.info.eps, v.info.eps);
     EXPECT_EQ(back.grid->activeVoxelCount(), v.grid->activeVoxelCount());
     auto a = v.grid->getConstAccessor();

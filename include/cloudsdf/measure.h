@@ -77,6 +77,11 @@ struct MeasureSettings {
     /// Keep the measured mesh and its per-triangle classification in the
     /// result (AreaMeasure::mesh, thin, medial) {false}.
     bool keepMesh = false;
+    /// Also the medial estimate (PartMeasure::leafAreaMedial, and
+    /// AreaMeasure::sheetSpread) when another estimator gives the leaf area
+    /// {false}: it costs ~8% of the points estimator's time. (Steiner's is
+    /// always there: it is free.)
+    bool compareEstimators = false;
 };
 
 /// The measures of one part of the model (everything, or one connected
@@ -91,7 +96,7 @@ struct PartMeasure {
     double thickAreaCore = 0;
     double thinVolume = 0;   ///< volume between thin surface and the sheet (Steiner's V_thin)
     double leafArea = 0;     ///< one-sided area of the thin parts, by the chosen method
-    double leafAreaMedial = 0;
+    double leafAreaMedial = 0;   ///< with AreaMeasure::hasMedial only
     double leafAreaSteiner = 0;
     double leafAreaPoints = 0;  ///< computed with LeafAreaMethod::Points only
     std::size_t triangles = 0;
@@ -109,6 +114,9 @@ struct AreaMeasure {
     /// Points on a volume that stores no cloud, or whose thin parts are all
     /// too narrow to measure the density in (then Medial).
     LeafAreaMethod leafMethod = LeafAreaMethod::Points;
+    /// Whether leafAreaMedial and sheetSpread were computed: the medial
+    /// estimator was used, or MeasureSettings::compareEstimators.
+    bool hasMedial = false;
     /// Mean std. dev., across the sheet, of the thin surface moved onto it
     /// (normalized units): ~0 for a clean sheet, grows with the scan's noise.
     double sheetSpread = 0;

@@ -82,12 +82,12 @@ SdfVolume convertCloud(const PointCloud& raw, const ConvertSettings& settings,
 /// @throw IoError
 void writeVolume(const std::string& path, const SdfVolume& volume);
 
-/// Read a volume written by writeVolume; `withCloud`: also its cloud
-/// (SdfVolume::cloudPoints), which only the leaf area needs (reading it
-/// costs ~0.06 s per 70,000 points).
+/// Read a volume written by writeVolume; `withPoints`: also its stored
+/// points, the cloud (SdfVolume::cloudPoints, which the leaf area counts) and
+/// the surface points (which info reports); the other stages need neither.
 /// @throw IoError unreadable; InputError not a cloudsdf volume (no "sdf"
 ///        float grid or missing metadata)
-SdfVolume readVolume(const std::string& path, bool withCloud = false);
+SdfVolume readVolume(const std::string& path, bool withPoints = false);
 
 /// Metadata <-> struct (exposed for tests and `info`).
 void writeInfo(const VolumeInfo& info, openvdb::GridBase& grid);

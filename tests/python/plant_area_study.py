@@ -63,7 +63,7 @@ def main():
             run([a.cloudsdf, "convert", ply, "-o", vdb, "--resolution", str(res), "-q"]
                 + shlex.split(a.convert_args))
             t1 = time.time()
-            m = json.loads(run([a.cloudsdf, "area", vdb, "--json", "-q", "--max-components", "5"]))
+            m = json.loads(run([a.cloudsdf, "area", vdb, "--json", "-q", "--compare", "--max-components", "5"]))
             t2 = time.time()
             row = dict(cfg, resolution=res, points=truth["points"], truth=truth["leaf_area"],
                        leaf=m["leaf_area"], method=m["leaf_method"],

@@ -13,6 +13,8 @@
 #include <cloudsdf/sample.h>
 #include <cloudsdf/volume.h>
 
+#include "../cloudsdf/heap.h"
+
 #include <CLI/CLI.hpp>
 #include <openvdb/util/NullInterrupter.h>
 
@@ -38,8 +40,20 @@ struct PhaseTimer : openvdb::util::NullInterrupter {
     std::map<std::string, double> seconds;
     std::string current;
     Clock::time_point t0;
-    void start(const char* name) override { current = name ? name : ""; t0 = Clock::now(); }
-    void end() override { seconds[current] += std::chrono::duration<double>(Clock::now() - t0).count(); }
+    std::map<std::string, double> firstStart;  // seconds since construction
+    Clock::time_point created = Clock::now();
+    std::map<std::string, double> before;  // time between the last phase's end and this one's starts
+    Clock::time_point lastEnd = created;
+    void start(const char* name) override {
+        current = name ? name : "";
+        t0 = Clock::now();
+        firstStart.emplace(current, std::chrono::duration<double>(t0 - created).count());
+        before[current] += std::chrono::duration<double>(t0 - lastEnd).count();
+    }
+    void end() override {
+        lastEnd = Clock::now();
+        seconds[current] += std::chrono::duration<double>(lastEnd - t0).count();
+    }
 };
 
 struct Row {
@@ -139,9 +153,69 @@ Timed median(std::vector<Timed> runs) {
     return m;
 }
 
+/// The phases of `area` (points estimator), as the library names them to
+/// its interrupter; crosses the pipe from the child as bytes.
+struct AreaPhases {
+    static constexpr int kMax = 24;
+    char name[kMax][48] = {};
+    double seconds[kMax] = {};
+    double before[kMax] = {};  // outside any phase, before this one
+    int count = 0;
+    double read = 0, total = 0;
+};
+
+/// The third table: where `area`'s time goes. One child reads the volume
+/// once and measures it `repeat` times; each phase's fastest run is printed
+/// (the machine's noise only ever adds).
+int benchAreaPhases(const std::string& vdb, int repeat) {
+    const std::function<AreaPhases()> work = [&] {
+        AreaPhases r;
+        const auto t0 = Clock::now();
+        const SdfVolume v = readVolume(vdb, true);
+        r.read = std::chrono::duration<double>(Clock::now() - t0).count();
+        r.total = 1e300;
+        for (int k = 0; k < repeat; ++k) {
+            PhaseTimer timer;
+            const auto t1 = Clock::now();
+            measureVolume(v, MeasureSettings{}, &timer);
+            r.total = std::min(r.total, std::chrono::duration<double>(Clock::now() - t1).count());
+            if (k == 0) {  // the phases, in the order the library ran them
+                std::vector<std::pair<double, std::string>> order;
+                for (const auto& [name, first] : timer.firstStart) order.push_back({first, name});
+                std::sort(order.begin(), order.end());
+                for (const auto& [first, name] : order) {
+                    if (r.count == AreaPhases::kMax) break;
+                    std::snprintf(r.name[r.count], sizeof r.name[0], "%s", name.c_str());
+                    r.seconds[r.count++] = 1e300;
+                }
+            }
+            for (int p = 0; p < r.count; ++p) {
+                r.seconds[p] = std::min(r.seconds[p], timer.seconds[r.name[p]]);
+                r.before[p] = k == 0 ? timer.before[r.name[p]] : std::min(r.before[p], timer.before[r.name[p]]);
+            }
+        }
+        return r;
+    };
+    AreaPhases m;
+    Timed usage;
+    if (!runInChild(work, m, usage)) return 1;
+    std::printf("\narea (points estimator) phase by phase: the fastest of %d runs in one process\n", repeat);
+    std::printf("%-36s %8s %14s\n", "phase", "wall", "before it");
+    std::printf("%-36s %8.3f\n", "read .vdb (with the cloud, once)", m.read);
+    double sum = 0;
+    for (int k = 0; k < m.count; ++k) {
+        std::printf("%-36s %8.3f %14.3f\n", m.name[k], m.seconds[k], m.before[k]);
+        sum += m.seconds[k];
+    }
+    std::printf("%-36s %8.3f\n", "sum of the phases", sum);
+    std::printf("%-36s %8.3f\n", "fastest whole measurement", m.total);
+    return 0;
+}
+
 /// The second table: the stages that start from a .vdb. Every stage
 /// includes reading the volume, as the subcommand does.
-int benchDownstream(const std::string& cloudPath, int repeat, const VisibilitySettings& visibility) {
+int benchDownstream(const std::string& cloudPath, int repeat, const VisibilitySettings& visibility,
+                    bool areaPhasesOnly) {
     const std::string dir = "/tmp/cloudsdf-bench-" + std::to_string(getpid());
     const std::string vdb = dir + ".vdb";
     const auto convert = timeInChild([&] {
@@ -150,6 +224,11 @@ int benchDownstream(const std::string& cloudPath, int repeat, const VisibilitySe
         writeVolume(vdb, convertCloud(readCloud(cloudPath), s));
     }, 1);
     if (convert.empty()) return 1;
+    if (areaPhasesOnly) {
+        const int status = benchAreaPhases(vdb, repeat);
+        std::remove(vdb.c_str());
+        return status;
+    }
     struct Stage { const char* name; std::function<void()> work; };
     MeasureSettings medial;  // area's default is the points estimator
     medial.leafMethod = LeafAreaMethod::Medial;
@@ -183,8 +262,9 @@ int benchDownstream(const std::string& cloudPath, int repeat, const VisibilitySe
         const Timed m = median(runs);
         std::printf("%-20s %8.3f %8.3f %9.0f\n", st.name, m.wall, m.cpu, m.peakMiB);
     }
+    const int status = benchAreaPhases(vdb, repeat);
     for (const char* ext : {".vdb", ".npz", ".ply"}) std::remove((dir + ext).c_str());
-    return 0;
+    return status;
 }
 
 }  // namespace
@@ -200,9 +280,12 @@ int main(int argc, char** argv) {
     app.add_option("--repeat", repeat, "runs per resolution; the median is printed")->capture_default_str();
     app.add_option("--gamma-sign", visibility.gammaSign, "sign-test HPR gamma")->capture_default_str();
     app.add_option("--gamma-surface", visibility.gammaSurface, "surface HPR gamma")->capture_default_str();
-    bool skipDownstream = false;
+    bool skipDownstream = false, areaPhasesOnly = false;
+    app.add_flag("--area-phases", areaPhasesOnly, "only convert once at 256^3 and time area phase by phase");
     app.add_flag("--skip-downstream", skipDownstream, "time convert only (no sample / mesh / area table)");
     CLI11_PARSE(app, argc, argv);
+    cloudsdf::cli::prepareHeap();  // as the cloudsdf command does; each timed child inherits it
+    if (areaPhasesOnly) return benchDownstream(cloudPath, repeat, visibility, true);
 
     std::printf("cloud %s, %d views, eps 0.02, gamma sign %.2f, gamma surface %.2f, %u hardware threads, "
                 "median of %d runs\n", cloudPath.c_str(), visibility.views, visibility.gammaSign,
@@ -231,5 +314,5 @@ int main(int argc, char** argv) {
                     peakMiB);
     }
     std::fflush(stdout);
-    return skipDownstream ? 0 : benchDownstream(cloudPath, repeat, visibility);
+    return skipDownstream ? 0 : benchDownstream(cloudPath, repeat, visibility, false);
 }

@@ -89,7 +89,7 @@ int runArea(const AreaOptions& o) {
     j["thick_area"] = orNull(t, m.cloudArea(p.thickArea));
     j["thick_area_core"] = orNull(t, m.cloudArea(p.thickAreaCore));
     j["thin_area"] = orNull(t, m.cloudArea(p.thinArea));
-    j["leaf_area_medial"] = orNull(t, m.cloudArea(p.leafAreaMedial));
+    j["leaf_area_medial"] = orNull(t && m.hasMedial, m.cloudArea(p.leafAreaMedial));
     j["leaf_area_steiner"] = orNull(t, m.cloudArea(p.leafAreaSteiner));
     j["leaf_area_points"] = orNull(t && m.leafMethod == LeafAreaMethod::Points, m.cloudArea(p.leafAreaPoints));
     j["total_area_normalized"] = orNull(t, p.area);
@@ -97,7 +97,7 @@ int runArea(const AreaOptions& o) {
     j["leaf_area_normalized"] = orNull(t, p.leafArea);
     j["thick_area_normalized"] = orNull(t, p.thickArea);
     j["eps"] = orNull(t, m.eps);
-    j["sheet_spread_normalized"] = orNull(t, m.sheetSpread);
+    j["sheet_spread_normalized"] = orNull(t && m.hasMedial, m.sheetSpread);
     j["eps_cloud"] = orNull(t, m.cloudLength(m.eps));
     j["scale"] = m.scale;
     j["method"] = o.settings.method == MeasureMethod::Mesh ? "mesh" : "levelset";
@@ -165,6 +165,9 @@ std::function<int()> setupArea(CLI::App& app) {
                    "onto the sheet: 2-3x faster, noise widens it) or steiner (V/eps - S/2); docs/area.md")
         ->transform(CLI::CheckedTransformer(leafMethods, CLI::ignore_case))
         ->default_str("points");
+    app.add_flag("--compare", o->settings.compareEstimators,
+                 "also the medial estimate (leaf_area_medial, sheet_spread_normalized; null without it) "
+                 "beside the points one: ~8% slower");
     app.add_option("--point-radius", o->settings.pointRadius,
                    "points leaf area: radius of the density disks, in eps (at least: a sparse cloud gets "
                    "wider ones)")

@@ -2,6 +2,7 @@
 // subcommands together (each lives in its own cmd_*.cpp) and turns every
 // exception into one line on stderr and a nonzero exit.
 #include "command.h"
+#include "heap.h"
 #include "progress.h"
 
 #include <cloudsdf/error.h>
@@ -21,6 +22,7 @@ std::vector<Command>& commands() {
 
 int main(int argc, char** argv) {
     using namespace cloudsdf::cli;
+    prepareHeap();
     openvdb::initialize();
     installInterruptHandler();
 
