@@ -65,21 +65,36 @@ double diamondAngle(double x, double y) {
     return x < 0 ? 2 - y / s : 3 + x / s;
 }
 
+// A neighbour of the point whose plane is fitted: its offset from the
+// point, squared distance and index (the point itself among them: 0, 0, i).
+struct Near {
+    Vec3 offset;
+    double d2;
+    std::uint32_t index;
+};
+
+// Moves the k nearest of `near` (ties by index) to its front, in no
+// particular order, and drops the rest.
+void keepNearest(std::vector<Near>& near, std::size_t k) {
+    auto closer = [](const Near& a, const Near& b) { return a.d2 < b.d2 || (a.d2 == b.d2 && a.index < b.index); };
+    std::nth_element(near.begin(), near.begin() + std::ptrdiff_t(k - 1), near.end(), closer);
+    near.resize(k);
+}
+
 // The widest angle (diamondAngle units: 1 = 90 degrees) between
 // consecutive neighbours of point i around it, in the plane of normal n --
 // exact wherever it exceeds a quarter unit: gaps within one of 16 sectors
 // are narrower, so only the gaps from one occupied sector's last angle to
 // the next one's first can be wider (no sort).
-double widestGap(const std::vector<Vec3>& points, std::size_t i, const Vec3& n, const Neighbours& nb) {
+double widestGap(std::size_t i, const Vec3& n, const std::vector<Near>& near) {
     constexpr int kSectors = 16;
     double first[kSectors], last[kSectors];
     std::fill(first, first + kSectors, std::numeric_limits<double>::infinity());
     std::fill(last, last + kSectors, -std::numeric_limits<double>::infinity());
     const Vec3 u = n.unitOrthogonal(), w = n.cross(u);
-    for (const auto& [j, d2] : nb) {
-        if (j == i) continue;
-        const Vec3 d = points[j] - points[i];
-        const double a = diamondAngle(d.dot(u), d.dot(w));
+    for (const Near& q : near) {
+        if (q.index == i) continue;
+        const double a = diamondAngle(q.offset.dot(u), q.offset.dot(w));
         const int s = std::min(kSectors - 1, int(a * (kSectors / 4)));
         first[s] = std::min(first[s], a);
         last[s] = std::max(last[s], a);
@@ -96,25 +111,16 @@ double widestGap(const std::vector<Vec3>& points, std::size_t i, const Vec3& n, 
     return std::max(gap, first[firstSector] + 4 - previous);  // around through 0
 }
 
-// Moves the k nearest of `nb` (ties by index) to its front, in no
-// particular order; returns the k-th squared distance.
-double selectNearest(Neighbours& nb, std::size_t k) {
-    auto closer = [](const auto& a, const auto& b) { return a.second < b.second || (a.second == b.second && a.first < b.first); };
-    std::nth_element(nb.begin(), nb.begin() + std::ptrdiff_t(k - 1), nb.end(), closer);
-    return nb[k - 1].second;
-}
-
-// The plane through p's neighbours `nb` (PCA): unit normal, and their
-// standard deviation across it.
-Vec3 planeNormal(const std::vector<Vec3>& points, const Vec3& p, const Neighbours& nb, double& spread) {
+// The plane through the neighbours (PCA): unit normal, and their standard
+// deviation across it.
+Vec3 planeNormal(const std::vector<Near>& near, double& spread) {
     Vec3 sum = Vec3::Zero();
     Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
-    for (const auto& [j, d2] : nb) {
-        const Vec3 d = points[j] - p;
-        sum += d;
-        outer += d * d.transpose();
+    for (const Near& q : near) {
+        sum += q.offset;
+        outer += q.offset * q.offset.transpose();
     }
-    const double n = double(nb.size());
+    const double n = double(near.size());
     const Vec3 mean = sum / n;
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
     eig.computeDirect(outer / n - mean * mean.transpose());
@@ -168,25 +174,49 @@ PointAreaResult pointLeafArea(const PointCloud& cloud, const ModelProbe& model,
     std::vector<double> spread(points.size(), 0.0);
     std::vector<char> boundary(points.size(), 0);
     std::vector<double> kth(points.size(), 0.0);
+    const std::size_t k48 = std::min(kNeighbours, points.size());
     parallelPhase(interrupter, "Fitting the points' planes", points.size(), 512,
                   [&](std::size_t begin, std::size_t end) {
-        Neighbours nb;
-        double guess = 0;  // the last point's k-th distance: points in the (spatial) order are near
+        std::vector<Near> near;
+        // the reach to search first: R after a point of a dense part, else a
+        // little beyond the last 48th distance (points in the spatial order
+        // are near)
+        double guess = radius;
         for (std::size_t i = begin; i != end; ++i) {
-            // a dense cloud: 48 points span too little of a noisy sheet to
-            // give its plane, so where they lie within R take the disk of
-            // radius R (at most its kMaxNeighbours nearest points)
-            index.within(points[i], radius, nb);
-            if (nb.size() >= kNeighbours) {
-                kth[i] = 0;  // < R: the median below needs only how many are
-                if (nb.size() > kMaxNeighbours) selectNearest(nb, kMaxNeighbours), nb.resize(kMaxNeighbours);
-            } else {
-                guess = kth[i] = index.nearestWithin(points[i], kNeighbours, std::max(1.05 * guess, radius), nb);
+            const Vec3& x = points[i];
+            for (double reach = guess;; reach *= 1.5) {
+                near.clear();
+                std::size_t inDisk = 0;
+                index.visit(x, reach, [&](std::uint32_t j, const Vec3& q, double d2) {
+                    near.push_back({q - x, d2, j});
+                    inDisk += d2 < radius * radius;
+                    return true;
+                });
+                if (inDisk >= kNeighbours) {
+                    // a dense cloud: 48 points span too little of a noisy
+                    // sheet to give its plane, so where they lie within R
+                    // take the disk of radius R (at most its
+                    // kMaxNeighbours nearest points)
+                    if (reach > radius)
+                        near.erase(std::remove_if(near.begin(), near.end(),
+                                                  [&](const Near& q) { return !(q.d2 < radius * radius); }),
+                                   near.end());
+                    if (near.size() > kMaxNeighbours) keepNearest(near, kMaxNeighbours);
+                    kth[i] = 0;  // < R: the median below needs only how many are
+                    guess = radius;
+                    break;
+                }
+                if (near.size() >= k48) {  // the 48 nearest, found
+                    keepNearest(near, k48);
+                    kth[i] = std::sqrt(near.back().d2);
+                    guess = std::max(radius, 1.05 * kth[i]);
+                    break;
+                }
             }
-            if (nb.size() < 4) continue;
-            const Vec3 n = planeNormal(points, points[i], nb, spread[i]);
+            if (near.size() < 4) continue;
+            const Vec3 n = planeNormal(near, spread[i]);
             normal[i] = n;
-            boundary[i] = widestGap(points, i, n, nb) > 1.0;  // 90 degrees
+            boundary[i] = widestGap(i, n, near) > 1.0;  // 90 degrees
         }
     });
 
@@ -284,17 +314,15 @@ PointAreaResult pointLeafArea(const PointCloud& cloud, const ModelProbe& model,
     const double disk = kPi * radius * radius;
     std::vector<double> cell(thin.size(), -1.0);  // < 0: not interior
     parallelPhase(interrupter, "Measuring the point density", thin.size(), 1024, [&](std::size_t begin, std::size_t end) {
-        Neighbours nb;
         for (std::size_t i = begin; i != end; ++i) {
             const Vec3& p = thin[i];
             if (edgeIndex.anyWithin(p, margin)) continue;
-            thinIndex.within(p, reach, nb);
             int count = 0;
-            for (const auto& [j, d2] : nb) {
-                if (j == i) continue;
-                const double h = thinNormal[i].dot(thin[j] - p);
-                if (std::abs(h) <= slab && d2 - h * h <= radius * radius) ++count;
-            }
+            thinIndex.visit(p, reach, [&](std::uint32_t j, const Vec3& q, double d2) {
+                const double h = thinNormal[i].dot(q - p);
+                count += j != i && std::abs(h) <= slab && d2 - h * h <= radius * radius;
+                return true;
+            });
             cell[i] = disk / (count + 1);
         }
     });

@@ -71,6 +71,18 @@ public:
         out.resize(k);
         return std::sqrt(out.back().second);
     }
+    /// Calls f(index, point, squared distance) for every point closer than
+    /// `radius`, in within()'s order, until f returns false.
+    template <class F> void visit(const Vec3& x, double radius, F&& f) const {
+        if (radius <= kGridReach * cell_) {
+            grid_.visit(x, radius, f);
+            return;
+        }
+        Neighbours nb;
+        within(x, radius, nb);
+        for (const auto& [j, d2] : nb)
+            if (!f(j, points_[j], d2)) return;
+    }
     /// Every point closer than `radius`, in a deterministic order.
     void within(const Vec3& x, double radius, Neighbours& out) const {
         if (radius <= kGridReach * cell_) return grid_.within(x, radius, out);
