@@ -182,8 +182,29 @@ PointAreaResult pointLeafArea(const PointCloud& cloud, const ModelProbe& model,
         // little beyond the last 48th distance (points in the spatial order
         // are near)
         double guess = radius;
+        double crowd = 0;  // the last dense point's estimated count within R
         for (std::size_t i = begin; i != end; ++i) {
             const Vec3& x = points[i];
+            if (crowd > 1.5 * kMaxNeighbours) {
+                // so dense that the kMaxNeighbours nearest lie well within R:
+                // look there first (if that many are found, they are those)
+                const double inner = radius * std::sqrt(1.3 * kMaxNeighbours / crowd);
+                near.clear();
+                index.visit(x, inner, [&](std::uint32_t j, const Vec3& q, double d2) {
+                    near.push_back({q - x, d2, j});
+                    return true;
+                });
+                if (near.size() >= kMaxNeighbours) {
+                    crowd = double(near.size()) * (radius / inner) * (radius / inner);
+                    keepNearest(near, kMaxNeighbours);
+                    kth[i] = 0;
+                    guess = radius;
+                    const Vec3 n = planeNormal(near, spread[i]);
+                    normal[i] = n;
+                    boundary[i] = widestGap(i, n, near) > 1.0;
+                    continue;
+                }
+            }
             for (double reach = guess;; reach *= 1.5) {
                 near.clear();
                 std::size_t inDisk = 0;
@@ -201,12 +222,14 @@ PointAreaResult pointLeafArea(const PointCloud& cloud, const ModelProbe& model,
                         near.erase(std::remove_if(near.begin(), near.end(),
                                                   [&](const Near& q) { return !(q.d2 < radius * radius); }),
                                    near.end());
+                    crowd = double(near.size());
                     if (near.size() > kMaxNeighbours) keepNearest(near, kMaxNeighbours);
                     kth[i] = 0;  // < R: the median below needs only how many are
                     guess = radius;
                     break;
                 }
                 if (near.size() >= k48) {  // the 48 nearest, found
+                    crowd = 0;
                     keepNearest(near, k48);
                     kth[i] = std::sqrt(near.back().d2);
                     guess = std::max(radius, 1.05 * kth[i]);
@@ -253,16 +276,19 @@ PointAreaResult pointLeafArea(const PointCloud& cloud, const ModelProbe& model,
     parallelPhase(interrupter, "Grading thick points", points.size(), 4096, [&](std::size_t begin, std::size_t end) {
         for (std::size_t i = begin; i != end; ++i) skip[i] = thickness[i] >= 1.0 || !model.inside(points[i]);
     });
-    std::vector<std::uint32_t> thickPoints;
+    std::vector<Vec3> fullyThick;
     for (std::size_t i = 0; i < points.size(); ++i)
-        if (thickness[i] >= 1.0) thickPoints.push_back(std::uint32_t(i));
-    serialPhase(interrupter, "Grading thick points", [&] {
-        Neighbours nb;  // serial: a few thousand searches, and no two threads write one flag
-        for (std::uint32_t t : thickPoints) {
-            index.within(points[t], radius, nb);
-            for (const auto& [j, d2] : nb) skip[j] = 1;
-        }
-    });
+        if (thickness[i] >= 1.0) fullyThick.push_back(points[i]);
+    if (!fullyThick.empty()) {
+        // each point asks whether a fully thick one lies within R (a point
+        // of its own: no two threads write one flag)
+        const PointIndex thickIndex = serialPhase(interrupter, "Indexing the points",
+                                                  [&] { return PointIndex(std::move(fullyThick), radius); });
+        parallelPhase(interrupter, "Grading thick points", points.size(), 2048, [&](std::size_t begin, std::size_t end) {
+            for (std::size_t i = begin; i != end; ++i)
+                if (!skip[i] && thickIndex.anyWithin(points[i], radius)) skip[i] = 1;
+        });
+    }
 
     // Each thin point belongs to the component of the nearest moved vertex.
     std::vector<Vec3> medial;
