@@ -185,6 +185,7 @@ PointAreaResult pointLeafArea(const PointCloud& cloud, const ModelProbe& model,
         double crowd = 0;  // the last dense point's estimated count within R
         for (std::size_t i = begin; i != end; ++i) {
             const Vec3& x = points[i];
+            bool found = false;
             if (crowd > 1.5 * kMaxNeighbours) {
                 // so dense that the kMaxNeighbours nearest lie well within R:
                 // look there first (if that many are found, they are those)
@@ -198,14 +199,10 @@ PointAreaResult pointLeafArea(const PointCloud& cloud, const ModelProbe& model,
                     crowd = double(near.size()) * (radius / inner) * (radius / inner);
                     keepNearest(near, kMaxNeighbours);
                     kth[i] = 0;
-                    guess = radius;
-                    const Vec3 n = planeNormal(near, spread[i]);
-                    normal[i] = n;
-                    boundary[i] = widestGap(i, n, near) > 1.0;
-                    continue;
+                    found = true;
                 }
             }
-            for (double reach = guess;; reach *= 1.5) {
+            for (double reach = guess; !found; reach *= 1.5) {
                 near.clear();
                 std::size_t inDisk = 0;
                 index.visit(x, reach, [&](std::uint32_t j, const Vec3& q, double d2) {
