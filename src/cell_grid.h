@@ -15,10 +15,10 @@
 namespace cloudsdf {
 
 /// Points bucketed into cubic cells: the points within a radius of about a
-/// cell, by scanning the cells the query's box overlaps. Several times
-/// cheaper than a kd-tree for such short reaches (no tree to walk, and a
-/// cell's points lie together in memory); a long reach costs at most one
-/// pass over the occupied cells.
+/// cell, by scanning the cells the query's box overlaps. Cheaper than a
+/// kd-tree for such short reaches (no tree to walk, and a cell's points lie
+/// together in memory; measured in docs/parameters.md, "Speed choices"); a
+/// long reach costs at most one pass over the occupied cells.
 class CellGrid {
 public:
     using Neighbours = std::vector<std::pair<std::uint32_t, double>>;  ///< (index, squared distance)

@@ -53,8 +53,9 @@ public:
         return {i, d2};
     }
     /// The k nearest points (ties by index, in no particular order), by
-    /// radius searches starting at `guess` (<= 0: none; a good one saves
-    /// most of the cost). Returns the k-th distance, the next query's guess.
+    /// radius searches starting at `guess` (<= 0: one cell; a good guess
+    /// saves most of the cost). Returns the k-th distance, the next query's
+    /// guess.
     double nearestWithin(const Vec3& x, std::size_t k, double guess, Neighbours& out) const {
         k = std::min(k, points_.size());
         if (k == 0) {
