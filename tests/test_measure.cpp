@@ -333,6 +333,36 @@ TEST(MeasurePipeline, PointsLeafAreaOfADiskAndItsFallback) {
     EXPECT_THROW(measureVolume(v, points), ValueError);
 }
 
+TEST(MeasurePipeline, PointsSamplingErrorIsCalibratedOnASparsePlant) {
+    // 4 leaves at density 2e4 (~2,600 thin points, ~900 interior): the
+    // density is measured on few points, and the seeds scatter by ~3%
+    // (docs/area.md, "Limits"). The reported sampling error must be of that
+    // size: the errors over six seeds, in units of it, have an RMS near 1.
+    double sum2 = 0;
+    const int seeds = 6;
+    for (int seed = 0; seed < seeds; ++seed) {
+        PlantSettings ps;
+        ps.leaves = 4;
+        ps.seed = std::uint64_t(seed);
+        SampleSettings ss = sampling(2e4);
+        ss.seed = std::uint64_t(seed);
+        const auto plant = makePlant(ps);
+        const AreaMeasure m = measureVolume(convertCloud(plant->sample(ss), ConvertSettings{}));
+        ASSERT_EQ(m.leafMethod, LeafAreaMethod::Points) << seed;
+        const double err = rel(m.cloudArea(m.total.leafArea), plant->truth().leafArea);
+        const double sigma = m.pointsSamplingError();
+        std::printf("sparse plant seed %d: %+.2f%%, sampling error %.2f%% (%zu of %zu thin points interior)\n", seed,
+                    100 * err, 100 * sigma, m.pointsInterior, m.pointsCounted);
+        EXPECT_GT(sigma, 0.015) << seed;  // ~1/sqrt(900) at most, and not a tiny figure
+        EXPECT_LT(sigma, 0.05) << seed;
+        EXPECT_LT(std::abs(err), 4 * sigma) << seed;
+        sum2 += (err / sigma) * (err / sigma);
+    }
+    const double rms = std::sqrt(sum2 / seeds);
+    EXPECT_GT(rms, 0.3);
+    EXPECT_LT(rms, 2.0);
+}
+
 TEST(MeasurePipeline, PointsFallBackToMedialWhereNoLeafIsWideEnough) {
     // leaves at most 0.03 wide (1.5 eps), noise 0.002: no disk of R = eps / 2
     // lies inside one 4.5 sigma clear of its edge points (docs/area.md)
@@ -370,6 +400,12 @@ TEST(AreaCli, JsonKeysInCloudAndNormalizedUnits) {
     ASSERT_EQ(j["components"].size(), 1u);
     EXPECT_NEAR(j["components"][0]["area"].get<double>(), j["total_area"].get<double>(), 1e-9);
     EXPECT_NEAR(j["thick_area"].get<double>(), 0, 0.001 * j["total_area"].get<double>());
+    // an ideal volume stores no cloud: the medial estimate is the answer,
+    // so it is there, and the points' figures are not
+    EXPECT_EQ(j["leaf_method"], "medial");
+    EXPECT_DOUBLE_EQ(j["leaf_area_medial"].get<double>(), j["leaf_area"].get<double>());
+    EXPECT_TRUE(j["leaf_area_points"].is_null());
+    EXPECT_TRUE(j["leaf_area_sampling_error"].is_null());
 
     // the human-readable report, and the mesh written by `mesh` measured as a mesh
     const RunResult text = runCli("area " + dir.file("disk.vdb") + " -q");

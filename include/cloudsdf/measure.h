@@ -34,6 +34,9 @@
 
 #include <openvdb/util/NullInterrupter.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include <cstddef>
 #include <vector>
 
@@ -125,6 +128,17 @@ struct AreaMeasure {
     std::size_t pointsCounted = 0, pointsInterior = 0;
     double pointDensity = 0;
     double pointNoise = 0;  ///< median spread of the thin points across their sheet
+    /// The points leaf area's relative sampling error (one standard
+    /// deviation): the density is measured at the M interior of the N thin
+    /// points, so the count in that part of the leaves carries a relative
+    /// error sqrt((1 - M/N) / M), whether the scan's points fall at random
+    /// (Poisson) or a fixed number per leaf. Systematic errors come on top
+    /// (docs/area.md). 0 without the points estimate.
+    double pointsSamplingError() const {
+        if (leafMethod != LeafAreaMethod::Points || pointsInterior == 0 || pointsCounted == 0) return 0;
+        const double m = double(pointsInterior), n = double(pointsCounted);
+        return std::sqrt(std::max(0.0, 1 - m / n) / m);
+    }
     PartMeasure total;             ///< normalized units (mesh input: the mesh's units)
     /// Connected components of the surface, largest area first, normalized units.
     std::vector<PartMeasure> components;

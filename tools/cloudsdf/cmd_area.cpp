@@ -106,6 +106,7 @@ int runArea(const AreaOptions& o) {
     j["points_interior"] = orNull(t && m.pointsCounted > 0, m.pointsInterior);
     j["points_density_normalized"] = orNull(t && m.pointsCounted > 0, m.pointDensity);
     j["points_noise_normalized"] = orNull(t && m.pointsCounted > 0, m.pointNoise);
+    j["leaf_area_sampling_error"] = orNull(t && m.pointsSamplingError() > 0, m.pointsSamplingError());
     j["thick_depth"] = o.settings.thickDepth;
     j["triangles"] = p.triangles;
     j["seconds"] = m.seconds;
@@ -123,8 +124,12 @@ int runArea(const AreaOptions& o) {
     std::printf("  total area      %.6g\n", m.cloudArea(p.area));
     std::printf("  volume          %.6g\n", m.cloudVolume(p.volume));
     if (t) {
-        std::printf("  leaf area       %.6g   (one-sided, thin parts, %s)\n", m.cloudArea(p.leafArea),
-                    leafAreaMethodName(m.leafMethod));
+        if (m.pointsSamplingError() > 0)
+            std::printf("  leaf area       %.6g   (one-sided, thin parts, %s; sampling error +-%.1f%%)\n",
+                        m.cloudArea(p.leafArea), leafAreaMethodName(m.leafMethod), 100 * m.pointsSamplingError());
+        else
+            std::printf("  leaf area       %.6g   (one-sided, thin parts, %s)\n", m.cloudArea(p.leafArea),
+                        leafAreaMethodName(m.leafMethod));
         std::printf("  thick area      %.6g   (surface of parts thicker than %.3g eps)\n",
                     m.cloudArea(p.thickArea), o.settings.thickDepth);
         std::printf("  thick, deflated %.6g   (the same surface moved back by eps: the scanned one)\n",
