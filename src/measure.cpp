@@ -5,6 +5,7 @@
 #include "cloudsdf/error.h"
 #include "cell_grid.h"
 #include "cloudsdf/volume.h"
+#include "phase.h"
 #include "point_area.h"
 
 #include <openvdb/tools/Interpolation.h>
@@ -17,12 +18,10 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <numeric>
 #include <optional>
-#include <unordered_map>
 
 namespace cloudsdf {
 
@@ -456,9 +455,8 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     ms.iso = 0.0;
     ms.adaptivity = settings.adaptivity;
     ms.normalized = true;
-    if (interrupter) interrupter->start("Extracting the surface");
-    const TriangleMesh mesh = extractMesh(volume, ms);  // normalized units
-    if (interrupter) interrupter->end();
+    const TriangleMesh mesh =  // normalized units
+        serialPhase(interrupter, "Extracting the surface", [&] { return extractMesh(volume, ms); });
 
     // Area-weighted normals, the fallback where the grid's gradient vanishes.
     std::vector<Vec3> meshNormal(mesh.vertices.size(), Vec3::Zero());
@@ -482,22 +480,14 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     const int pointSteps = int(std::ceil((settings.thickDepth * eps + 2 * dx) / step)) + enough - 1;
     // the zone covers the longer march, + 2 voxels: a sample's support lies
     // within 2 of the voxel its march starts in
-    if (interrupter) interrupter->start("Finding the deep inside");
-    const auto zone = deepZone(grid, float(depthLimit),
-                               int(std::ceil(std::max(steps, pointSteps) * step / dx)) + 2);
-    if (interrupter) interrupter->end();
+    const auto zone = serialPhase(interrupter, "Finding the deep inside", [&] {
+        return deepZone(grid, float(depthLimit), int(std::ceil(std::max(steps, pointSteps) * step / dx)) + 2);
+    });
     std::vector<VertexInfo> info(mesh.vertices.size());
-    std::atomic<bool> cancelled{false};
-    if (interrupter) interrupter->start("Classifying thin and thick surface");
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.vertices.size(), 4096),
-                      [&](const tbb::blocked_range<std::size_t>& range) {
-        if (cancelled || (interrupter && interrupter->wasInterrupted(
-                              int(100.0 * range.begin() / std::max<std::size_t>(1, mesh.vertices.size()))))) {
-            cancelled = true;
-            return;
-        }
+    parallelPhase(interrupter, "Classifying thin and thick surface", mesh.vertices.size(), 4096,
+                  [&](std::size_t begin, std::size_t end) {
         const GridProbe probe(grid, zone.get());
-        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+        for (std::size_t i = begin; i != end; ++i) {
             const Vec3& x = mesh.vertices[i];
             const Vec3 g = probe.gradient(x);
             const double f0 = probe.fine(x);
@@ -513,15 +503,11 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
             info[i].medial = x - (eps + f0) * n;
         }
     });
-    if (interrupter) interrupter->end();
-    if (cancelled) throw Interrupted();
 
     std::vector<double> pointArea;
     PointAreaResult counted;
-    if (interrupter) interrupter->start("Labelling components");
     std::vector<int> label;
-    const int count = meshComponents(mesh, label);
-    if (interrupter) interrupter->end();
+    const int count = serialPhase(interrupter, "Labelling components", [&] { return meshComponents(mesh, label); });
     if (settings.leafMethod == LeafAreaMethod::Points && !volume.cloudPoints.empty()) {
         std::vector<SheetVertex> sheet(mesh.vertices.size());
         for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
@@ -550,15 +536,11 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     // answer or asked for
     const bool medial = leafMethod == LeafAreaMethod::Medial || settings.compareEstimators;
     double layer = 0;
-    if (medial) {
-        if (interrupter) interrupter->start("Sheet normals");
-        layer = sheetNormals(info, eps);
-        if (interrupter) interrupter->end();
-    }
-    if (interrupter) interrupter->start("Measuring triangles");
-    AreaMeasure m = measureTriangles(mesh, label, count, info, eps, leafMethod, medial, pointArea);
+    if (medial) layer = serialPhase(interrupter, "Sheet normals", [&] { return sheetNormals(info, eps); });
+    AreaMeasure m = serialPhase(interrupter, "Measuring triangles", [&] {
+        return measureTriangles(mesh, label, count, info, eps, leafMethod, medial, pointArea);
+    });
     m.hasMedial = medial;
-    if (interrupter) interrupter->end();
     m.leafMethod = leafMethod;
     m.pointsCounted = counted.thinPoints;
     m.pointsInterior = counted.interiorPoints;

@@ -1,7 +1,7 @@
 // The one-sided leaf area counted from the points (see point_area.h).
 #include "point_area.h"
 
-#include "cloudsdf/error.h"
+#include "phase.h"
 
 #include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>
@@ -9,7 +9,6 @@
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 
 namespace cloudsdf {
@@ -25,36 +24,6 @@ constexpr std::size_t kSmoothing = 32;
 // or those within R if more (dense clouds), up to 256.
 constexpr std::size_t kNeighbours = 48;
 constexpr std::size_t kMaxNeighbours = 256;
-
-// A phase of the count, named to the interrupter (progress, and the bench's
-// timings): body(begin, end) over [0, n) in parallel chunks of `grain`,
-// polling between chunks.
-template <class Body>
-void parallelPhase(openvdb::util::NullInterrupter* interrupter, const char* name, std::size_t n,
-                   std::size_t grain, const Body& body) {
-    if (interrupter) interrupter->start(name);
-    std::atomic<bool> cancelled{false};
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain), [&](const tbb::blocked_range<std::size_t>& r) {
-        if (cancelled || (interrupter && interrupter->wasInterrupted(int(100.0 * double(r.begin()) / double(n))))) {
-            cancelled = true;
-            return;
-        }
-        body(r.begin(), r.end());
-    });
-    if (interrupter) interrupter->end();
-    if (cancelled) throw Interrupted();
-}
-
-// The same for serial work (index builds, copies), for the timings.
-template <class Body>
-auto serialPhase(openvdb::util::NullInterrupter* interrupter, const char* name, const Body& body) {
-    if (interrupter) interrupter->start(name);
-    struct End {
-        openvdb::util::NullInterrupter* i;
-        ~End() { if (i) i->end(); }
-    } end{interrupter};
-    return body();
-}
 
 // A monotone stand-in for atan2(y, x), in [0, 4): each quadrant maps onto a
 // unit interval, so an angle of 90 degrees is exactly 1 wherever it starts.
