@@ -7,6 +7,14 @@
 
 namespace cloudsdf {
 
+SignMode parseSignMode(const std::string& name) {
+    if (name == "hpr") return SignMode::Hpr;
+    if (name == "solid") return SignMode::Solid;
+    throw ValueError("unknown sign '" + name + "' (expected hpr or solid)");
+}
+
+const char* signModeName(SignMode mode) { return mode == SignMode::Solid ? "solid" : "hpr"; }
+
 namespace {
 
 void validate(const SdfSettings& s) {

@@ -149,6 +149,12 @@ double PlaneDistance::pointDistance(const Vec3& x, double bound) const {
     return std::sqrt(d2);
 }
 
+std::size_t PlaneDistance::nearest(const Vec3& x, std::size_t k, std::uint32_t* index,
+                                   double* squaredDistance) const {
+    k = std::clamp<std::size_t>(k, 1, kMaxQuery);
+    return impl_->tree.knnSearch(x.data(), k, index, squaredDistance);
+}
+
 double PlaneDistance::operator()(const Vec3& x) const {
     double nearest = 0;
     return (*this)(x, nearest);

@@ -2,6 +2,7 @@
 
 #include "cloudsdf/atomic_file.h"
 #include "cloudsdf/error.h"
+#include "cloudsdf/solid_sign.h"
 
 #include <openvdb/points/PointConversion.h>
 #include <openvdb/tools/LevelSetUtil.h>
@@ -82,7 +83,6 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     // f of eq. (1) at every voxel of every leaf, in parallel over leaves.
     openvdb::tree::LeafManager<FloatTree> leaves(tree);
     const std::size_t leafCount = leaves.leafCount();
-    std::vector<char> keep(leafCount, 0);
     std::atomic<std::size_t> done{0};
     std::atomic<bool> stop{false};
     const double leafHalfDiagonal = 3.5 * std::sqrt(3.0) * voxel;
@@ -101,7 +101,6 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
             const double centreNearest = sdf.pointDistance(centre);
             if (centreNearest - leafHalfDiagonal - sdf.distanceSlack() > reach) continue;
             int hint = 0;
-            bool any = false;
             // Bounds on the distance to the nearest surface point, carried
             // from voxel to voxel by the triangle inequality: voxels that
             // are surely beyond reach are skipped, the rest search within
@@ -133,10 +132,8 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
                 } else {
                     v.setValue(float(f));
                     v.setValueOn();
-                    any = true;
                 }
             }
-            keep[l] = any;
         }
         done += range.size();
     });
@@ -144,12 +141,15 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
         interrupter->end();
         if (stop || interrupter->wasInterrupted(100)) throw Interrupted();
     }
+    SolidSignStats solid;
+    if (sdf.settings().sign == SignMode::Solid)
+        solid = makeClosedPartsSolid(tree, *transform, sdf, band, interrupter);
 
     // Leaves with no active voxel carry no sign information: drop them and
     // let the flood fill give their region the sign of its neighbours.
     std::vector<Coord> drop;
     for (std::size_t l = 0; l < leafCount; ++l)
-        if (!keep[l]) drop.push_back(leaves.leaf(l).origin());
+        if (leaves.leaf(l).isEmpty()) drop.push_back(leaves.leaf(l).origin());
     for (const Coord& o : drop) delete tree.stealNode<FloatTree::LeafNodeType>(o, fBand, false);
     if (tree.activeVoxelCount() == 0) throw InputError("the volume has no voxels near the surface");
     openvdb::tools::signedFloodFill(tree);
@@ -165,6 +165,10 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     info.scale = sdf.normalization().scale;
     info.eps = eps;
     info.distance = distanceModeName(s.distance);
+    info.sign = signModeName(s.sign);
+    info.signWall = solid.wall;
+    info.signEnclosedVoxels = solid.enclosedVoxels;
+    info.signWallVoxelsChanged = solid.wallVoxelsChanged;
     info.views = s.visibility.views;
     info.viewRadius = s.visibility.viewRadius;
     info.gammaSign = s.visibility.gammaSign;
@@ -213,6 +217,10 @@ void writeInfo(const VolumeInfo& i, openvdb::GridBase& g) {
     g.insertMeta("scale", openvdb::DoubleMetadata(i.scale));
     g.insertMeta("eps", openvdb::DoubleMetadata(i.eps));
     g.insertMeta("distance", openvdb::StringMetadata(i.distance));
+    g.insertMeta("sign", openvdb::StringMetadata(i.sign));
+    g.insertMeta("sign_wall", openvdb::DoubleMetadata(i.signWall));
+    g.insertMeta("sign_enclosed_voxels", openvdb::Int64Metadata(openvdb::Int64(i.signEnclosedVoxels)));
+    g.insertMeta("sign_wall_voxels_changed", openvdb::Int64Metadata(openvdb::Int64(i.signWallVoxelsChanged)));
     g.insertMeta("views", openvdb::Int32Metadata(i.views));
     g.insertMeta("view_radius", openvdb::DoubleMetadata(i.viewRadius));
     g.insertMeta("gamma_sign", openvdb::DoubleMetadata(i.gammaSign));
@@ -247,6 +255,15 @@ VolumeInfo readInfo(const openvdb::GridBase& g) {
     i.scale = get("scale", 0.0);
     i.eps = get("eps", 0.0);
     i.distance = get("distance", std::string());
+    // volumes written before the solid sign carry no "sign": they are HPR's
+    if (g.getMetadata<openvdb::StringMetadata>("sign")) {
+        i.sign = get("sign", std::string());
+        i.signWall = get("sign_wall", 0.0);
+        i.signEnclosedVoxels = std::uint64_t(get("sign_enclosed_voxels", openvdb::Int64()));
+        i.signWallVoxelsChanged = std::uint64_t(get("sign_wall_voxels_changed", openvdb::Int64()));
+    } else {
+        i.sign = "hpr";
+    }
     i.views = get("views", 0);
     i.viewRadius = get("view_radius", 0.0);
     i.gammaSign = get("gamma_sign", 0.0);

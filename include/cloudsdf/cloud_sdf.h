@@ -16,8 +16,18 @@
 #include <openvdb/util/NullInterrupter.h>
 
 #include <memory>
+#include <string>
 
 namespace cloudsdf {
+
+/// How vis(x) of eq. (1) is decided.
+enum class SignMode {
+    Hpr,    ///< the paper's eq. (2): visible from some view
+    Solid,  ///< eq. (2), then closed parts made solid on the band (solid_sign.h) {default}
+};
+/// "hpr" or "solid". @throw ValueError anything else
+SignMode parseSignMode(const std::string& name);
+const char* signModeName(SignMode mode);
 
 struct SdfSettings {
     bool filter = true;                 ///< statistical outlier removal {on}
@@ -25,6 +35,9 @@ struct SdfSettings {
     bool normalize = true;              ///< fit the unit sphere {on}; off: the
                                         ///< cloud is taken as already normalized
     VisibilitySettings visibility;
+    /// vis(x): the paper's HPR alone, or HPR with closed parts made solid
+    /// (docs/parameters.md, "Sign", measures both) {Solid}
+    SignMode sign = SignMode::Solid;
     double eps = 0.02;                  ///< eps of eq. (1), normalized units {0.02}
     /// dist(x): Point is eq. (3); Plane removes its sparse-sampling
     /// overestimate near the surface (docs/eval.md measures both) {Plane}
@@ -75,6 +88,8 @@ public:
     /// P_s, normalized units
     const PointCloud& surfacePoints() const { return distance_.points(); }
     const VisibilityModel& visibility() const { return *visibility_; }
+    /// dist(x) and the surface points' tangent planes
+    const SurfaceDistance& surfaceDistance() const { return distance_; }
     double queryRadius() const { return visibility_->queryRadius(); }
 
 private:

@@ -32,6 +32,7 @@
 //
 #include "cloudsdf/cloud.h"
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -79,6 +80,9 @@ public:
     double operator()(const Vec3& x, double& nearest) const;
     /// eq. (3): distance to the nearest point. `bound` as `nearest` above.
     double pointDistance(const Vec3& x, double bound = 0) const;
+    /// The k (1 .. 32) nearest points to x, nearest first: their indices into
+    /// points() and squared distances. Returns how many were found.
+    std::size_t nearest(const Vec3& x, std::size_t k, std::uint32_t* index, double* squaredDistance) const;
 
     const PointCloud& points() const;
     /// Unit normals of the fitted planes, unoriented (#P_s).

@@ -38,6 +38,10 @@ struct VolumeInfo {
     double scale = 1.0;
     double eps = 0.02;
     std::string distance = "plane";  ///< dist(x) mode: "point" (eq. 3) or "plane"
+    std::string sign = "solid";      ///< vis(x): "hpr" (eq. 2) or "solid"; older files: "hpr"
+    double signWall = 0;             ///< solid: the wall half-thickness (solid_sign.h)
+    std::uint64_t signEnclosedVoxels = 0;  ///< solid: voxels found enclosed and made inside
+    std::uint64_t signWallVoxelsChanged = 0;  ///< solid: voxels under the surface re-signed
     int views = 50;
     double viewRadius = 2.0;
     double gammaSign = 1.0, gammaSurface = 2.0;

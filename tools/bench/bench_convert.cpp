@@ -57,13 +57,13 @@ struct PhaseTimer : openvdb::util::NullInterrupter {
 };
 
 struct Row {
-    double read = 0, filter = 0, hpr = 0, index = 0, voxels = 0, write = 0, total = 0;
+    double read = 0, filter = 0, hpr = 0, index = 0, voxels = 0, sign = 0, write = 0, total = 0;
     double bandVoxels = 0, surface = 0, filtered = 0;
     double cpu = 0;  // user + system seconds of the whole run (all threads)
 };
 
 Row runOnce(const std::string& cloudPath, int resolution, const std::string& outPath,
-            const VisibilitySettings& visibility) {
+            const VisibilitySettings& visibility, SignMode sign) {
     Row r;
     const auto t0 = Clock::now();
     PointCloud cloud = readCloud(cloudPath);
@@ -71,6 +71,7 @@ Row runOnce(const std::string& cloudPath, int resolution, const std::string& out
     ConvertSettings s;
     s.volume.resolution = resolution;
     s.sdf.visibility = visibility;
+    s.sdf.sign = sign;
     PhaseTimer timer;
     SdfVolume v = convertCloud(cloud, s, &timer);
     const auto t2 = Clock::now();
@@ -81,6 +82,8 @@ Row runOnce(const std::string& cloudPath, int resolution, const std::string& out
     r.hpr = timer.seconds["Hidden point removal"];
     r.index = timer.seconds["Distance index"];
     r.voxels = timer.seconds["Signed distance per voxel"];
+    for (const auto& [name, sec] : timer.seconds)  // the solid sign's phases (solid_sign.h)
+        if (name.rfind("Enclosed regions", 0) == 0 || name.rfind("Closed parts", 0) == 0) r.sign += sec;
     r.write = std::chrono::duration<double>(t3 - t2).count();
     r.total = std::chrono::duration<double>(t3 - t0).count();
     r.bandVoxels = double(v.info.activeVoxels);
@@ -280,6 +283,9 @@ int main(int argc, char** argv) {
     app.add_option("--repeat", repeat, "runs per resolution; the median is printed")->capture_default_str();
     app.add_option("--gamma-sign", visibility.gammaSign, "sign-test HPR gamma")->capture_default_str();
     app.add_option("--gamma-surface", visibility.gammaSurface, "surface HPR gamma")->capture_default_str();
+    std::string sign = signModeName(SdfSettings{}.sign);
+    app.add_option("--sign", sign, "vis(x): hpr or solid (the sign column: the solid sign's own phases)")
+        ->capture_default_str()->check(CLI::IsMember({"hpr", "solid"}));
     bool skipDownstream = false, areaPhasesOnly = false;
     app.add_flag("--area-phases", areaPhasesOnly, "only convert once at 256^3 and time area phase by phase");
     app.add_flag("--skip-downstream", skipDownstream, "time convert only (no sample / mesh / area table)");
@@ -287,16 +293,16 @@ int main(int argc, char** argv) {
     cloudsdf::cli::prepareHeap();  // as the cloudsdf command does; each timed child inherits it
     if (areaPhasesOnly) return benchDownstream(cloudPath, repeat, visibility, true);
 
-    std::printf("cloud %s, %d views, eps 0.02, gamma sign %.2f, gamma surface %.2f, %u hardware threads, "
-                "median of %d runs\n", cloudPath.c_str(), visibility.views, visibility.gammaSign,
+    std::printf("cloud %s, %d views, eps 0.02, sign %s, gamma sign %.2f, gamma surface %.2f, %u hardware threads, "
+                "median of %d runs\n", cloudPath.c_str(), visibility.views, sign.c_str(), visibility.gammaSign,
                 visibility.gammaSurface, std::thread::hardware_concurrency(), repeat);
-    std::printf("%6s %7s %7s %7s %7s %8s %7s %8s %8s %11s %9s %9s\n", "res", "read", "filter", "hpr",
-                "index", "voxels", "write", "wall", "cpu", "band vox", "surface", "peak MiB");
+    std::printf("%6s %7s %7s %7s %7s %8s %7s %7s %8s %8s %11s %9s %9s\n", "res", "read", "filter", "hpr",
+                "index", "voxels", "sign", "write", "wall", "cpu", "band vox", "surface", "peak MiB");
     for (int res : resolutions) {
         std::vector<Row> rows;
         double peakMiB = 0;
         const std::string out = "/tmp/cloudsdf-bench-" + std::to_string(getpid()) + ".vdb";
-        const std::function<Row()> convert = [&] { return runOnce(cloudPath, res, out, visibility); };
+        const std::function<Row()> convert = [&] { return runOnce(cloudPath, res, out, visibility, parseSignMode(sign)); };
         for (int k = 0; k < repeat; ++k) {
             Row r;
             Timed usage;
@@ -309,8 +315,8 @@ int main(int argc, char** argv) {
         }
         std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.total < b.total; });
         const Row& m = rows[rows.size() / 2];
-        std::printf("%6d %7.3f %7.3f %7.3f %7.3f %8.3f %7.3f %8.3f %8.3f %11.0f %9.0f %9.0f\n", res, m.read,
-                    m.filter, m.hpr, m.index, m.voxels, m.write, m.total, m.cpu, m.bandVoxels, m.surface,
+        std::printf("%6d %7.3f %7.3f %7.3f %7.3f %8.3f %7.3f %7.3f %8.3f %8.3f %11.0f %9.0f %9.0f\n", res, m.read,
+                    m.filter, m.hpr, m.index, m.voxels, m.sign, m.write, m.total, m.cpu, m.bandVoxels, m.surface,
                     peakMiB);
     }
     std::fflush(stdout);

@@ -20,6 +20,7 @@ struct ConvertOptions {
     ConvertSettings settings;
     bool noFilter = false, noNormalize = false, quiet = false;
     std::string distance = "plane";
+    std::string sign = "solid";
     int threads = 0;
     unsigned seed = 0;
 };
@@ -32,6 +33,7 @@ int runConvert(const ConvertOptions& o) {
     s.sdf.filter = !o.noFilter;
     s.sdf.normalize = !o.noNormalize;
     s.sdf.distance = parseDistanceMode(o.distance);
+    s.sdf.sign = parseSignMode(o.sign);
     Progress progress(o.quiet);
 
     progress.phase("Loading " + o.input);
@@ -73,6 +75,10 @@ std::function<int()> setupConvert(CLI::App& app) {
     app.add_option("--distance", o->distance,
                    "dist(x): point (eq. 3 of the paper) or plane (local tangent planes near the cloud)")
         ->capture_default_str()->check(CLI::IsMember({"point", "plane"}));
+    app.add_option("--sign", o->sign,
+                   "vis(x): hpr (eq. 2 of the paper) or solid (hpr, then enclosed regions and the "
+                   "side under the surface of closed parts made inside)")
+        ->capture_default_str()->check(CLI::IsMember({"hpr", "solid"}));
     app.add_option("--band", s.volume.band,
                    "half-width of the active band, normalized units (0: 0.1 + eps + 2 voxels)")
         ->capture_default_str()->check(CLI::Range(0.0, 2.0));

@@ -31,6 +31,10 @@ int runInfo(const InfoOptions& o) {
     j["scale"] = i.scale;
     j["eps"] = i.eps;
     j["distance"] = i.distance;
+    j["sign"] = i.sign;
+    j["sign_wall"] = i.signWall;
+    j["sign_enclosed_voxels"] = i.signEnclosedVoxels;
+    j["sign_wall_voxels_changed"] = i.signWallVoxelsChanged;
     j["views"] = i.views;
     j["view_radius"] = i.viewRadius;
     j["gamma_sign"] = i.gammaSign;

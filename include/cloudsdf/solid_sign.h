@@ -1,0 +1,63 @@
+#pragma once
+// Stage 6b: a sign that is right inside closed parts (`--sign solid`).
+//
+// The paper's vis(x) leaks inside closed parts of sparse or randomly spaced
+// clouds: a point just under the surface sees a view through the gap between
+// front points (docs/parameters.md, the chord sag), so volumes get inner
+// bubbles and the values just under the surface come out as dist - eps
+// instead of -dist - eps. Two corrections of the sampled band, both exact
+// consequences of what a scanner can have seen:
+//
+//  1. Enclosed regions. A region of f > 0 outside the walls {dist < wall}
+//     (wall = max(eps, 2 voxels, the sample spacing)) that is not connected to the outside of
+//     the band cannot have been seen from anywhere: it is inside, f = -dist -
+//     eps. Labelled by 6-connected components (per leaf, then a union-find
+//     across leaf faces and the empty space between leaves).
+//  2. Under the surface (dist < wall). Each surface point's tangent-plane
+//     normal is probed on both sides, just beyond the wall: where one side is
+//     outside and the other inside, the point lies on a closed part and its
+//     normal is turned outwards. A voxel in the wall whose nearest surface
+//     point is on a closed part takes the sign of the weighted oriented plane
+//     distance of its nearest points (the same weights as PlaneDistance).
+//     Open sheets (a leaf: outside on both sides) keep vis(x), so they are
+//     closed by eps exactly as before.
+//
+// Deterministic: every decision depends on the band's values only, never on
+// the order of the threads.
+//
+//     SolidSignStats s = makeClosedPartsSolid(grid->tree(), grid->transform(), sdf, band);
+//
+#include "cloudsdf/cloud_sdf.h"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/util/NullInterrupter.h>
+
+#include <cstddef>
+#include <vector>
+
+namespace cloudsdf {
+
+struct SolidSignStats {
+    std::size_t enclosedVoxels = 0;    ///< voxels of f > 0 found enclosed and made inside
+    std::size_t wallVoxelsChanged = 0; ///< voxels under the surface whose sign the normals changed
+    std::size_t closedPoints = 0;      ///< surface points found on a closed part
+    double wall = 0;                   ///< the wall half-thickness used, normalized units
+};
+
+/// The wall half-thickness: max(eps, 2 voxels, the surface points' 90th
+/// percentile spacing), normalized units.
+double solidWall(double eps, double voxel, const std::vector<double>& spacing);
+
+/// Corrects the sign of a sampled band in place (see above).
+/// @param tree   the band as buildVolume samples it, before its empty leaves
+///               are dropped: leaves holding f (active where |f| < band,
+///               inactive +-band elsewhere); the flood fill runs after this
+/// @param xform  the grid's transform (voxel centres in normalized units)
+/// @param sdf    the cloud SDF the band was sampled from
+/// @param band   the band's half-width, normalized units
+/// @throw Interrupted
+SolidSignStats makeClosedPartsSolid(openvdb::FloatTree& tree, const openvdb::math::Transform& xform,
+                                    const CloudSdf& sdf, double band,
+                                    openvdb::util::NullInterrupter* interrupter = nullptr);
+
+}  // namespace cloudsdf

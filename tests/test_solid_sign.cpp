@@ -1,0 +1,189 @@
+// The solid sign (solid_sign.h) on clouds made the way the world makes them:
+// uniformly random samples of a sphere, a torus and a disk, with and without
+// Gaussian noise, judged against the analytic SDF of the eps-model. The
+// paper's sign (--sign hpr) fails the same checks on the sparse sphere.
+#include "support.h"
+
+#include <cloudsdf/measure.h>
+#include <cloudsdf/mesh.h>
+#include <cloudsdf/sample.h>
+#include <cloudsdf/volume.h>
+
+#include <openvdb/tools/Interpolation.h>
+
+#include <cmath>
+#include <random>
+#include <set>
+#include <utility>
+
+using namespace cloudsdf;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+PointCloud randomSphere(int n, double noise, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g;
+    PointCloud out;
+    while (int(out.size()) < n) {
+        Vec3 v(g(rng), g(rng), g(rng));
+        if (!(v.norm() > 1e-9)) continue;
+        v.normalize();
+        out.push_back(v + noise * Vec3(g(rng), g(rng), g(rng)));
+    }
+    return out;
+}
+
+// Torus around z, uniform by area (rejection on the area element R + r cos t).
+PointCloud randomTorus(int n, double R, double r, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0, 1);
+    PointCloud out;
+    while (int(out.size()) < n) {
+        const double t = 2 * kPi * u(rng);
+        if (u(rng) * (R + r) > R + r * std::cos(t)) continue;
+        const double p = 2 * kPi * u(rng);
+        out.emplace_back((R + r * std::cos(t)) * std::cos(p), (R + r * std::cos(t)) * std::sin(p), r * std::sin(t));
+    }
+    return out;
+}
+
+PointCloud randomDisk(int n, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0, 1);
+    PointCloud out;
+    while (int(out.size()) < n) {
+        const double rho = std::sqrt(u(rng)), phi = 2 * kPi * u(rng);
+        out.emplace_back(rho * std::cos(phi), rho * std::sin(phi), 0.0);
+    }
+    return out;
+}
+
+SdfVolume convert(const PointCloud& cloud, SignMode sign, int resolution = 128) {
+    ConvertSettings s;
+    s.sdf.sign = sign;
+    s.volume.resolution = resolution;
+    return convertCloud(cloud, s);
+}
+
+// V - E + F of an indexed mesh (2 for a sphere, 0 for a torus)
+int eulerCharacteristic(const TriangleMesh& m) {
+    std::set<std::pair<int, int>> edges;
+    std::set<int> used;
+    for (const auto& t : m.triangles)
+        for (int i = 0; i < 3; ++i) {
+            const int a = t[i], b = t[(i + 1) % 3];
+            edges.insert({std::min(a, b), std::max(a, b)});
+            used.insert(a);
+        }
+    return int(used.size()) - int(edges.size()) + int(m.triangles.size());
+}
+
+struct SphereCheck {
+    int components = 0;
+    double areaError = 0, volumeError = 0;
+    double signAccuracy = 0;    // band voxels > 2 voxels from the eps-model's surface
+    double samplesWithinVoxel = 0;  // DeepSDF samples within 0.1 of the surface
+};
+
+// The volume of a unit sphere's cloud against the eps-model: the sphere of
+// radius scale (normalized) around offset * scale, grown by eps.
+SphereCheck checkSphere(const SdfVolume& v) {
+    SphereCheck c;
+    const double eps = v.info.eps, voxel = v.info.voxelSize, r = v.info.scale;
+    const Vec3 centre = v.info.offset * v.info.scale;
+    auto truth = [&](const Vec3& x) { return (x - centre).norm() - r - eps; };
+
+    const TriangleMesh mesh = extractMesh(v, MeshSettings{0.0, 0.0, true});
+    std::vector<int> label;
+    c.components = meshComponents(mesh, label);
+    const AreaMeasure m = measureMesh(mesh);
+    c.areaError = m.total.area / (4 * kPi * (r + eps) * (r + eps)) - 1;
+    c.volumeError = meshVolume(mesh) / (4.0 / 3.0 * kPi * std::pow(r + eps, 3)) - 1;
+
+    std::size_t far = 0, right = 0;
+    for (auto it = v.grid->cbeginValueOn(); it; ++it) {
+        const openvdb::Vec3d w = v.grid->indexToWorld(it.getCoord());
+        const double t = truth(Vec3(w.x(), w.y(), w.z()));
+        if (std::abs(t) <= 2 * voxel) continue;
+        ++far;
+        right += (*it < 0) == (t < 0);
+    }
+    c.signAccuracy = double(right) / double(far);
+
+    SdfSampler sampler(v);
+    SampleSettings ss;
+    ss.count = 100000;
+    ss.seed = 3;
+    const SdfSamples s = sampler.sample(ss);
+    std::size_t near = 0, good = 0;
+    for (const std::vector<float>* part : {&s.pos, &s.neg})
+        for (std::size_t i = 0; i + 3 < part->size(); i += 4) {
+            const Vec3 x((*part)[i], (*part)[i + 1], (*part)[i + 2]);
+            const double t = truth(x);
+            if (std::abs(t + eps) >= 0.1) continue;
+            ++near;
+            good += std::abs((*part)[i + 3] - t) <= voxel;
+        }
+    c.samplesWithinVoxel = double(good) / double(near);
+    return c;
+}
+
+}  // namespace
+
+class RandomSphere : public ::testing::TestWithParam<std::pair<int, double>> {};
+
+TEST_P(RandomSphere, IsOneSolidComponentWithTheRightValuesUnderTheSurface) {
+    const auto [points, noise] = GetParam();
+    const SdfVolume v = convert(randomSphere(points, noise, 11), SignMode::Solid);
+    EXPECT_EQ(v.info.sign, "solid");
+    const SphereCheck c = checkSphere(v);
+    EXPECT_EQ(c.components, 1);
+    EXPECT_LT(std::abs(c.areaError), 0.01);
+    EXPECT_LT(std::abs(c.volumeError), 0.01);
+    EXPECT_GE(c.signAccuracy, 0.999);
+    EXPECT_GE(c.samplesWithinVoxel, 0.99);
+}
+
+INSTANTIATE_TEST_SUITE_P(SolidSign, RandomSphere,
+                         ::testing::Values(std::make_pair(5000, 0.0), std::make_pair(5000, 0.003),
+                                           std::make_pair(20000, 0.0), std::make_pair(20000, 0.003)));
+
+TEST(SolidSign, ThePapersSignLeaksOnTheSameSparseSphere) {
+    // what the checks above guard against: inner bubbles, a hollow shell
+    const SdfVolume v = convert(randomSphere(5000, 0.0, 11), SignMode::Hpr);
+    EXPECT_EQ(v.info.sign, "hpr");
+    const SphereCheck c = checkSphere(v);
+    EXPECT_GT(c.components, 10);
+    EXPECT_LT(c.signAccuracy, 0.99);
+    EXPECT_LT(c.samplesWithinVoxel, 0.9);
+}
+
+TEST(SolidSign, RandomTorusIsOneComponentOfGenusOne) {
+    const SdfVolume v = convert(randomTorus(30000, 0.6, 0.2, 5), SignMode::Solid);
+    const TriangleMesh mesh = extractMesh(v, MeshSettings{0.0, 0.0, true});
+    std::vector<int> label;
+    EXPECT_EQ(meshComponents(mesh, label), 1);
+    EXPECT_EQ(eulerCharacteristic(mesh), 0);
+    EXPECT_GT(meshVolume(mesh), 0);
+}
+
+TEST(SolidSign, AnOpenSheetIsClosedByEpsExactlyAsBefore) {
+    // A disk has no inside: the solid sign must leave every voxel as HPR has it.
+    const PointCloud disk = randomDisk(20000, 2);
+    const SdfVolume a = convert(disk, SignMode::Hpr), b = convert(disk, SignMode::Solid);
+    EXPECT_EQ(b.info.signEnclosedVoxels, 0u);
+    EXPECT_EQ(b.info.signWallVoxelsChanged, 0u);
+    ASSERT_EQ(a.grid->activeVoxelCount(), b.grid->activeVoxelCount());
+    auto acc = b.grid->getConstAccessor();
+    std::size_t differ = 0;
+    for (auto it = a.grid->cbeginValueOn(); it; ++it) differ += acc.getValue(it.getCoord()) != *it;
+    EXPECT_EQ(differ, 0u);
+}
+
+TEST(SolidSign, OlderVolumesReadAsHpr) {
+    SdfVolume v = convert(randomSphere(2000, 0.0, 1), SignMode::Solid, 32);
+    v.grid->removeMeta("sign");
+    EXPECT_EQ(readInfo(*v.grid).sign, "hpr");
+}
