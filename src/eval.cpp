@@ -137,7 +137,7 @@ Band makeBand(const CloudSdf& sdf, int resolution, double density, double maxEps
     std::vector<openvdb::Coord> leafOrigins;
     for (auto it = coarse.cbeginValueOn(); it; ++it) {
         const openvdb::Coord c = it.getCoord();
-        leafOrigins.emplace_back(c.x() << 3, c.y() << 3, c.z() << 3);
+        leafOrigins.emplace_back(c.x() * 8, c.y() * 8, c.z() * 8);  // not << 3: c may be negative
     }
     std::sort(leafOrigins.begin(), leafOrigins.end(),
               [](const openvdb::Coord& a, const openvdb::Coord& b) { return a < b; });

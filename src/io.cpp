@@ -4,12 +4,15 @@
 // file: a Corn50 cloud (2 MB) loads in about a millisecond, and every kind of
 // malformed input gets its own message naming the file. Binary PLY vertices
 // are decoded column by column with the scalar type and byte order resolved
-// once per column, not per value. PCD goes through PCL (src/pcl/).
+// once per column, not per value. PCD is read in src/pcd_reader.cpp. No count
+// from a header is trusted: each is checked against the bytes present before
+// anything is allocated (docs/hardening.md).
 #include "cloudsdf/io.h"
 
 #include "cloudsdf/atomic_file.h"
 #include "cloudsdf/error.h"
-#include "pcl/pcd_reader.h"
+#include "mesh_read.h"
+#include "pcd_reader.h"
 
 #include <algorithm>
 #include <cctype>
@@ -20,6 +23,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fcntl.h>
+#include <limits>
 #include <string_view>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -28,7 +32,7 @@
 namespace cloudsdf {
 
 // ---------------------------------------------------------------------------
-// Shared with the PCD reader (declared in src/pcl/pcd_reader.h).
+// Shared with the PCD reader (declared in src/pcd_reader.h).
 namespace detail {
 
 std::string readWholeFile(const std::string& path) {
@@ -231,7 +235,12 @@ PlyHeader parsePlyHeader(const std::string& path, std::string_view data) {
         } else if (keyword == "element") {
             PlyElement element;
             const char* end = words.size() == 3 ? words[2].data() + words[2].size() : nullptr;
-            if (!end || std::from_chars(words[2].data(), end, element.count).ptr != end)
+            const auto parsed = end ? std::from_chars(words[2].data(), end, element.count)
+                                    : std::from_chars_result{nullptr, std::errc::invalid_argument};
+            if (parsed.ec == std::errc::result_out_of_range)
+                throw bad("element '" + excerpt(words[1]) + "' count " + excerpt(words[2]) +
+                          " is too large");
+            if (parsed.ec != std::errc() || parsed.ptr != end)
                 throw bad("malformed element line '" + excerpt(line) + "'");
             element.name = words[1];
             header.elements.push_back(std::move(element));
@@ -384,14 +393,30 @@ bool stepItem(const PlyElement& element, std::string_view data, size_t& pos, Vis
     return true;
 }
 
+/// Bytes of one item at the least (a list counts its length field only).
+size_t minimumItemSize(const PlyElement& element) {
+    size_t size = 0;
+    for (const auto& p : element.properties) size += plySize(p.isList ? p.countType : p.type);
+    return size;
+}
+
 template <bool Swap>
 size_t skipBinaryElement(const std::string& path, std::string_view data, size_t pos,
                          const PlyElement& element) {
+    // No properties: the items take no bytes, whatever their count.
+    if (element.properties.empty()) return pos;
     if (const size_t fixed = fixedItemSize(element)) {
         const uint64_t present = (data.size() - pos) / fixed;
         if (element.count > present) throw truncated(path, element, present);
         return pos + static_cast<size_t>(element.count) * fixed;
     }
+    // With lists: a count the remaining bytes cannot hold fails at once.
+    const size_t least = minimumItemSize(element), left = data.size() - pos;
+    if (element.count > left / least)
+        throw InputError(path + ": truncated: the header declares " + std::to_string(element.count) +
+                         " '" + excerpt(element.name) + "' elements of at least " +
+                         std::to_string(least) + " bytes each, " + std::to_string(left) +
+                         " bytes are left");
     for (uint64_t i = 0; i < element.count; ++i)
         if (!stepItem<Swap>(element, data, pos, [](size_t, const char*) {}))
             throw truncated(path, element, i);
@@ -574,6 +599,196 @@ void appendLittleEndian(std::string& out, float value) {
 }
 
 }  // namespace
+
+// --- PLY meshes (for `area` / `eval`; see src/mesh_read.h) ---------------------
+
+namespace detail {
+namespace {
+
+bool isFaceList(const PlyProperty& p) {
+    return p.isList && (p.name == "vertex_indices" || p.name == "vertex_index");
+}
+
+bool isIntegerType(PlyType t) { return t != PlyType::Float32 && t != PlyType::Float64; }
+
+/// Fans one polygon into triangles; indices are range-checked once all
+/// vertices are known (faces may come first in a PLY file).
+void addFace(const std::string& path, uint64_t face, const std::vector<double>& ring,
+             TriangleMesh& mesh) {
+    if (ring.size() < 3)
+        throw InputError(path + ": face " + std::to_string(face) + " has " +
+                         std::to_string(ring.size()) + " vertices (at least 3 needed)");
+    for (const double i : ring)
+        if (!(i >= 0 && i < double(std::numeric_limits<int>::max())) || i != std::floor(i))
+        {
+            char text[32];
+            std::snprintf(text, sizeof text, "%.9g", i);
+            throw InputError(path + ": face " + std::to_string(face) + " has a bad vertex index " + text);
+        }
+    for (size_t k = 2; k < ring.size(); ++k)
+        mesh.triangles.push_back({int(ring[0]), int(ring[k - 1]), int(ring[k])});
+}
+
+void checkFaceIndices(const std::string& path, const TriangleMesh& mesh) {
+    for (const auto& t : mesh.triangles)
+        for (const int i : t)
+            if (size_t(i) >= mesh.vertices.size())
+                throw InputError(path + ": a face refers to vertex " + std::to_string(i) +
+                                 ", but the file has " + std::to_string(mesh.vertices.size()) +
+                                 " vertices");
+}
+
+template <bool Swap>
+void readBinaryPlyMesh(const std::string& path, std::string_view data, const PlyHeader& header,
+                       const VertexLayout& layout, TriangleMesh& mesh) {
+    size_t pos = header.bodyOffset;
+    std::vector<double> ring;
+    for (size_t e = 0; e < header.elements.size(); ++e) {
+        const PlyElement& element = header.elements[e];
+        const bool isVertex = e == layout.element, isFace = element.name == "face";
+        if (!isVertex && !isFace) {
+            pos = skipBinaryElement<Swap>(path, data, pos, element);
+            continue;
+        }
+        // A count the remaining bytes cannot hold fails before anything grows.
+        const size_t least = minimumItemSize(element), left = data.size() - pos;
+        if (least == 0 || element.count > left / least)
+            throw InputError(path + ": truncated: the header declares " +
+                             std::to_string(element.count) + " '" + excerpt(element.name) +
+                             "' elements of at least " + std::to_string(least) +
+                             " bytes each, " + std::to_string(left) + " bytes are left");
+        if (isVertex) {
+            if (element.count >= uint64_t(std::numeric_limits<int>::max()))
+                throw InputError(path + ": " + std::to_string(element.count) + " vertices are too many");
+            mesh.vertices.reserve(size_t(element.count));
+            for (uint64_t i = 0; i < element.count; ++i) {
+                Vec3 p;
+                if (!stepItem<Swap>(element, data, pos, [&](size_t j, const char* bytes) {
+                        for (int a = 0; a < 3; ++a)
+                            if (j == layout.axis[a]) p[a] = loadAs<Swap>(bytes, element.properties[j].type);
+                    }))
+                    throw truncated(path, element, i);
+                mesh.vertices.push_back(p);
+            }
+            continue;
+        }
+        bool haveList = false;
+        for (const auto& p : element.properties) haveList |= isFaceList(p);
+        if (!haveList) throw InputError(path + ": the PLY face element has no vertex_indices list");
+        for (uint64_t i = 0; i < element.count; ++i) {
+            bool done = false;
+            for (const PlyProperty& p : element.properties) {
+                const size_t size = plySize(p.type);
+                if (!p.isList) {
+                    if (data.size() - pos < size) throw truncated(path, element, i);
+                    pos += size;
+                    continue;
+                }
+                if (data.size() - pos < plySize(p.countType)) throw truncated(path, element, i);
+                const double length = loadAs<Swap>(data.data() + pos, p.countType);
+                pos += plySize(p.countType);
+                if (length < 0 || (data.size() - pos) / size < length) throw truncated(path, element, i);
+                if (isFaceList(p) && !done) {
+                    if (!isIntegerType(p.type))
+                        throw InputError(path + ": the PLY face indices have a floating-point type");
+                    ring.clear();
+                    for (size_t k = 0; k < size_t(length); ++k)
+                        ring.push_back(loadAs<Swap>(data.data() + pos + k * size, p.type));
+                    addFace(path, i, ring, mesh);
+                    done = true;
+                }
+                pos += size_t(length) * size;
+            }
+        }
+    }
+}
+
+void readAsciiPlyMesh(const std::string& path, std::string_view data, const PlyHeader& header,
+                      const VertexLayout& layout, TriangleMesh& mesh) {
+    LineCursor cur{data, header.bodyOffset, header.lines};
+    std::string_view line;
+    auto nextItem = [&] {
+        while (cur.next(line))
+            if (!trimLeft(line).empty()) return true;
+        return false;
+    };
+    std::vector<std::string_view> words;
+    std::vector<double> ring;
+    for (size_t e = 0; e < header.elements.size(); ++e) {
+        const PlyElement& element = header.elements[e];
+        const bool isVertex = e == layout.element, isFace = element.name == "face";
+        if (isVertex && element.count >= uint64_t(std::numeric_limits<int>::max()))
+            throw InputError(path + ": " + std::to_string(element.count) + " vertices are too many");
+        if (isVertex) mesh.vertices.reserve(size_t(std::min<uint64_t>(element.count, data.size() / 6)));
+        for (uint64_t i = 0; i < element.count; ++i) {
+            if (!nextItem()) throw truncated(path, element, i);
+            if (!isVertex && !isFace) continue;
+            const auto at = [&] { return path + ": line " + std::to_string(cur.lineNo) + ": "; };
+            splitWords(line, words);
+            Vec3 p(0, 0, 0);
+            bool haveRing = false;
+            size_t w = 0;
+            for (const PlyProperty& prop : element.properties) {
+                if (w >= words.size()) throw InputError(at() + "too few values");
+                double v = 0;
+                if (!parseNumber(words[w], v)) throw InputError(at() + "'" + excerpt(words[w]) + "' is not a number");
+                if (!prop.isList) {
+                    for (int a = 0; a < 3; ++a)
+                        if (isVertex && &prop == &element.properties[layout.axis[a]]) p[a] = v;
+                    ++w;
+                    continue;
+                }
+                if (v < 0 || v != std::floor(v) || v > double(words.size() - w - 1))
+                    throw InputError(at() + "bad list length '" + excerpt(words[w]) + "'");
+                const size_t length = size_t(v);
+                if (isFace && isFaceList(prop) && !haveRing) {
+                    ring.clear();
+                    for (size_t k = 0; k < length; ++k) {
+                        double index = 0;
+                        if (!parseNumber(words[w + 1 + k], index))
+                            throw InputError(at() + "'" + excerpt(words[w + 1 + k]) + "' is not a number");
+                        ring.push_back(index);
+                    }
+                    haveRing = true;
+                }
+                w += 1 + length;
+            }
+            if (w != words.size()) throw InputError(at() + "too many values");
+            if (isVertex) mesh.vertices.push_back(p);
+            else if (haveRing) addFace(path, i, ring, mesh);
+            else throw InputError(path + ": the PLY face element has no vertex_indices list");
+        }
+    }
+}
+
+}  // namespace
+
+TriangleMesh readPlyMesh(const std::string& path, std::string_view data) {
+    const PlyHeader header = parsePlyHeader(path, data);
+    const VertexLayout layout = findVertexLayout(path, header);
+    TriangleMesh mesh;
+    if (header.format == PlyFormat::Ascii) {
+        readAsciiPlyMesh(path, data, header, layout, mesh);
+    } else {
+        const bool swap = (header.format == PlyFormat::BinaryBigEndian) != kHostBigEndian;
+        if (swap) readBinaryPlyMesh<true>(path, data, header, layout, mesh);
+        else readBinaryPlyMesh<false>(path, data, header, layout, mesh);
+    }
+    checkFaceIndices(path, mesh);
+    return mesh;
+}
+
+}  // namespace detail
+
+namespace detail {
+PointCloud readCloudBytes(const std::string& path, std::string_view data) {
+    const std::string ext = lowerExtension(path);
+    if (ext == ".pcd") return readPcdBytes(path, data);
+    if (data.empty()) throw InputError(path + ": no points");
+    if (ext == ".ply") return readPly(path, data);
+    return readText(path, data, ext == ".pts");
+}
+}  // namespace detail
 
 PointCloud readCloud(const std::string& path) {
     const std::string ext = lowerExtension(path);

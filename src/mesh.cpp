@@ -1,5 +1,6 @@
 // Stage 7: the zero level set as a triangle mesh (OpenVDB volumeToMesh), and
-// mesh files through OpenMesh's readers and writers.
+// mesh files: read by our own readers (src/mesh_read.cpp), written through
+// OpenMesh's writers.
 //
 // Orientation. For a grid of class GRID_LEVEL_SET (inside negative)
 // OpenVDB 10's volumeToMesh emits polygons whose vertex order is clockwise
@@ -16,6 +17,8 @@
 #include "cloudsdf/atomic_file.h"
 #include "cloudsdf/error.h"
 #include "cloudsdf/volume.h"
+#include "mesh_read.h"
+#include "pcd_reader.h"  // readWholeFile
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
@@ -186,35 +189,11 @@ TriangleMesh readMesh(const std::string& path) {
     if (!isMeshExtension(ext))
         throw ValueError(path + ": unknown mesh extension \"" + ext +
                          "\" (expected .ply, .obj, .off or .stl)");
-    {
-        std::error_code ec;
-        if (!std::filesystem::is_regular_file(path, ec))
-            throw IoError(path + ": no such file");
-        std::ifstream probe(path, std::ios::binary);
-        if (!probe) throw IoError(path + ": cannot open for reading");
-    }
-    silenceOpenMesh();
-    ReadMeshT om;
-    OpenMesh::IO::Options options;
-    if (!OpenMesh::IO::read_mesh(om, path, options))
-        throw InputError(path + ": not a readable " + ext.substr(1) + " mesh");
-
-    TriangleMesh raw;
-    raw.vertices.reserve(om.n_vertices());
-    for (const auto& vh : om.vertices()) {
-        const auto& p = om.point(vh);
-        const Vec3 v(p[0], p[1], p[2]);
-        if (!v.allFinite()) throw InputError(path + ": non-finite vertex coordinate");
-        raw.vertices.push_back(v);
-    }
-    for (const auto& fh : om.faces()) {
-        std::vector<int> ring;
-        for (const auto& vh : om.fv_range(fh)) ring.push_back(vh.idx());
-        for (std::size_t k = 2; k < ring.size(); ++k)  // fan: polygons to triangles
-            raw.triangles.push_back({ring[0], ring[k - 1], ring[k]});
-    }
-    // OBJ files split vertices at texture seams (and OpenMesh duplicates the
-    // vertices of faces it cannot attach manifoldly): one position, one vertex.
+    // Our own readers, not OpenMesh's (src/mesh_read.cpp, docs/hardening.md).
+    const std::string data = detail::readWholeFile(path);
+    const TriangleMesh raw = detail::readMeshBytes(path, data, ext);
+    // OBJ files split vertices at texture seams, STL stores each triangle's
+    // own corners: one position, one vertex.
     TriangleMesh mesh = mergeIdenticalVertices(raw);
     if (mesh.triangles.empty()) throw InputError(path + ": the mesh has no faces");
     return mesh;

@@ -228,6 +228,9 @@ Image renderLevelSet(const openvdb::FloatGrid& grid, const RenderSettings& setti
     if (grid.getGridClass() != openvdb::GRID_LEVEL_SET)
         throw ValueError("renderLevelSet needs a level-set grid");
     if (!grid.hasUniformVoxels()) throw ValueError("renderLevelSet needs uniform voxels");
+    // OpenVDB's ray intersector overflows a signed int in its DDA on a grid
+    // without active voxels (UBSan, issue 16): there is nothing to hit anyway.
+    if (grid.activeVoxelCount() == 0) throw InputError("nothing to render: the grid has no active voxels");
     using Intersector = openvdb::tools::LevelSetRayIntersector<openvdb::FloatGrid>;
     std::unique_ptr<Intersector> prototype;
     try {

@@ -2,6 +2,7 @@
 
 #include "cloudsdf/atomic_file.h"
 #include "cloudsdf/error.h"
+#include "vdb_check.h"
 
 #include <openvdb/points/PointConversion.h>
 #include <openvdb/tools/LevelSetUtil.h>
@@ -76,7 +77,7 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     FloatTree& tree = grid->tree();
     for (auto it = coarse.cbeginValueOn(); it; ++it) {
         const Coord c = it.getCoord();
-        tree.touchLeaf(Coord(c.x() << 3, c.y() << 3, c.z() << 3));
+        tree.touchLeaf(Coord(c.x() * 8, c.y() * 8, c.z() * 8));  // * 8, not << 3: c may be negative
     }
 
     // f of eq. (1) at every voxel of every leaf, in parallel over leaves.
@@ -267,6 +268,17 @@ VolumeInfo readInfo(const openvdb::GridBase& g) {
     i.version = get("cloudsdf_version", std::string());
     if (!(i.scale > 0) || !(i.voxelSize > 0) || !(i.band > 0))
         throw InputError("volume metadata has a non-positive scale, voxel size or band");
+    // Values a volume from convert or synth can have; anything else would
+    // turn into NaN vertices or unbounded work downstream (issue 16).
+    if (!i.offset.allFinite()) throw InputError("volume metadata 'offset' is not finite");
+    if (!(i.scale >= 1e-12 && i.scale <= 1e12))
+        throw InputError("volume metadata 'scale' " + std::to_string(i.scale) + " is outside 1e-12 .. 1e12");
+    if (i.resolution < 8 || i.resolution > 4096)
+        throw InputError("volume metadata 'resolution' " + std::to_string(i.resolution) + " is outside 8 .. 4096");
+    if (!(std::abs(i.voxelSize * i.resolution - 2.0) <= 1e-6))
+        throw InputError("volume metadata 'voxel_size' is not 2 / resolution");
+    if (!(i.band < 4.0)) throw InputError("volume metadata 'band' is not below 4 normalized units");
+    if (!std::isfinite(i.eps)) throw InputError("volume metadata 'eps' is not finite");
     return i;
 }
 
@@ -354,17 +366,65 @@ void writeVolume(const std::string& path, const SdfVolume& volume) {
     out.commit();
 }
 
+namespace {
+
+/// A library's message cut to one short line: OpenVDB's can run to
+/// kilobytes (a truncated file gave 22-33 KB, a shifted one 1.93 GB).
+std::string shortMessage(const char* what) {
+    std::string m(what);
+    for (char& c : m)
+        if (c == '\n' || c == '\r') c = ' ';
+    constexpr std::size_t kMax = 160;
+    if (m.size() > kMax) m = m.substr(0, kMax) + "...";
+    return m;
+}
+
+/// What the tree of a readable volume may hold: leaves of active voxels
+/// (convert and synth prune to inactive tiles), inside the index box that
+/// [-1,1]^3 spans at its resolution, with a margin. Bounds the work of
+/// every command that reads it (a 68 KB file with active tiles over 4096^3
+/// kept `area` busy past a minute, `mesh` past 6 GB).
+void checkActiveRegion(const std::string& path, const FloatGrid& grid, const VolumeInfo& info) {
+    const auto& tree = grid.tree();
+    if (const auto tiles = tree.activeTileCount())
+        throw InputError(path + ": the 'sdf' grid has " + std::to_string(tiles) +
+                         " active tiles (a cloudsdf volume has none)");
+    if (tree.activeVoxelCount() == 0) throw InputError(path + ": the 'sdf' grid has no active voxels (no surface)");
+    const openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
+    const int r = info.resolution;
+    const openvdb::CoordBBox allowed(Coord(-r), Coord(r));
+    if (!allowed.isInside(box))
+        throw InputError(path + ": the 'sdf' grid's active voxels reach outside [-" + std::to_string(r) +
+                         ", " + std::to_string(r) + "]^3 (twice the cube its resolution spans)");
+    const double bg = grid.background();
+    if (!(bg > 0 && std::isfinite(bg))) throw InputError(path + ": the 'sdf' grid's background is not positive");
+    const openvdb::Vec3d v = grid.voxelSize();
+    if (!grid.hasUniformVoxels() || !grid.transform().isLinear() ||
+        !(std::abs(v[0] - info.voxelSize) <= 1e-9 * info.voxelSize + 1e-12))
+        throw InputError(path + ": the 'sdf' grid's transform does not match its voxel_size metadata");
+}
+
+}  // namespace
+
 SdfVolume readVolume(const std::string& path, bool withPoints) {
     openvdb::initialize();
+    // Lengths and offsets checked before OpenVDB follows them (src/vdb_check.cpp).
+    detail::checkVdbStructure(path);
     SdfVolume volume;
-    {
-        std::ifstream probe(path);
-        if (!probe) throw IoError(path + ": cannot open");
-    }
     try {
         openvdb::io::File file(path);
         file.open(false);
         if (!file.hasGrid("sdf")) throw InputError(path + ": no grid named 'sdf' (not a cloudsdf volume)");
+        // The metadata first: unusable values fail before any tree is read.
+        {
+            const openvdb::GridBase::Ptr meta = file.readGridMetadata("sdf");
+            if (!meta->isType<FloatGrid>()) throw InputError(path + ": grid 'sdf' is not a float grid");
+            try {
+                volume.info = readInfo(*meta);
+            } catch (const InputError& e) {
+                throw InputError(path + ": " + e.what());
+            }
+        }
         auto base = file.readGrid("sdf");
         volume.grid = openvdb::gridPtrCast<FloatGrid>(base);
         if (!volume.grid) throw InputError(path + ": grid 'sdf' is not a float grid");
@@ -373,6 +433,7 @@ SdfVolume readVolume(const std::string& path, bool withPoints) {
         } catch (const InputError& e) {
             throw InputError(path + ": " + e.what());
         }
+        checkActiveRegion(path, *volume.grid, volume.info);
         if (withPoints && file.hasGrid("surface_points")) {
             auto pts = openvdb::gridPtrCast<openvdb::points::PointDataGrid>(file.readGrid("surface_points"));
             if (pts) volume.surfacePoints = readPoints(*pts);
@@ -382,8 +443,13 @@ SdfVolume readVolume(const std::string& path, bool withPoints) {
             if (pts) volume.cloudPoints = readPoints(*pts);
         }
         file.close();
-    } catch (const openvdb::Exception& e) {
-        throw InputError(path + ": not a readable OpenVDB file: " + e.what());
+    } catch (const Error&) {
+        throw;
+    } catch (const std::bad_alloc&) {
+        // A size read from a corrupt tree (e.g. ~1 EB in bloscFromStream).
+        throw InputError(path + ": not a readable OpenVDB file: a size in it is corrupt (allocation refused)");
+    } catch (const std::exception& e) {
+        throw InputError(path + ": not a readable OpenVDB file: " + shortMessage(e.what()));
     }
     return volume;
 }

@@ -16,15 +16,23 @@ PointCloud jitteredGrid(int n, double spacing, std::uint64_t seed) {
     std::uniform_real_distribution<double> j(-0.3, 0.3);
     PointCloud p;
     for (int i = 0; i < n; ++i)
-        for (int k = 0; k < n; ++k)
-            p.emplace_back((i + j(rng)) * spacing, (k + j(rng)) * spacing, 0.0);
+        for (int k = 0; k < n; ++k) {
+            // Drawn in a fixed order: the order in which function arguments
+            // are evaluated is unspecified (GCC went right to left, clang
+            // left to right, so the two built different clouds).
+            const double dy = j(rng), dx = j(rng);
+            p.emplace_back((i + dx) * spacing, (k + dy) * spacing, 0.0);
+        }
     return p;
 }
 PointCloud sphere(int count, std::uint64_t seed) {
     std::mt19937_64 rng(seed);
     std::normal_distribution<double> g;
     PointCloud p;
-    for (int i = 0; i < count; ++i) p.push_back(Vec3(g(rng), g(rng), g(rng)).normalized());
+    for (int i = 0; i < count; ++i) {
+        const double z = g(rng), y = g(rng), x = g(rng);  // a fixed order (see jitteredGrid)
+        p.push_back(Vec3(x, y, z).normalized());
+    }
     return p;
 }
 }  // namespace
@@ -44,9 +52,15 @@ TEST(PlaneDistance, FlatSheetIsExactNearTheSurface) {
     // far away: eq. (3)
     const Vec3 far(1.0, 1.0, 0.5);
     EXPECT_DOUBLE_EQ(d(far), d.pointDistance(far));
-    // beyond the sheet's edge it may undercut eq. (3) by at most cover * h
+    // beyond the sheet's edge it may undercut eq. (3) by at most cover * h,
+    // h the spacing estimated at the nearest point (larger at an edge than
+    // the grid's s: 1.3 s was a guess that held for one jitter pattern only)
     const Vec3 beyond(-0.12, 1.0, 0.0);
-    EXPECT_GE(d(beyond), d.pointDistance(beyond) - d.settings().cover * 1.3 * s);
+    std::size_t nearest = 0;
+    for (std::size_t i = 1; i < d.points().size(); ++i)
+        if ((d.points()[i] - beyond).norm() < (d.points()[nearest] - beyond).norm()) nearest = i;
+    const double h = d.spacing()[nearest];
+    EXPECT_GE(d(beyond), d.pointDistance(beyond) - d.settings().cover * h - 1e-12);
 }
 
 TEST(PlaneDistance, SphereErrorFarBelowPointDistance) {

@@ -2,6 +2,7 @@
 // Write-to-temporary-then-rename, so that no reader ever sees a partial
 // output file, and a failed or interrupted run leaves nothing behind.
 #include <string>
+#include <vector>
 
 namespace cloudsdf {
 
@@ -30,6 +31,13 @@ private:
     std::string temp_;
     bool committed_ = false;
 };
+
+/// Before any work starts: each output (empty paths skipped) must be
+/// writable where it is named (its directory exists and is writable, it is
+/// not a directory), must not be one of `inputs` (compared by device and
+/// inode, so other spellings and links of the same file count), and must not
+/// be named twice. @throw IoError naming the output and the problem
+void checkOutputs(const std::vector<std::string>& inputs, const std::vector<std::string>& outputs);
 
 /// Create `dir` and its parents if missing. @throw IoError on failure.
 void makeDirectories(const std::string& dir);

@@ -1,6 +1,6 @@
 #pragma once
 // Stage 7: triangle meshes of the zero level set (OpenVDB volumeToMesh), and
-// mesh files (OpenMesh readers and writers).
+// mesh files (own readers, OpenMesh writers).
 #include "cloudsdf/cloud.h"
 
 #include <array>
@@ -28,9 +28,10 @@ struct MeshSettings {
 /// @throw InputError the volume has no surface at that level; ValueError
 TriangleMesh extractMesh(const SdfVolume& volume, const MeshSettings& settings = {});
 
-/// Read a mesh (OBJ, OFF, PLY, STL by extension) through OpenMesh, merging
-/// vertices with identical positions (OBJ files split them at UV seams).
-/// @throw IoError unreadable; InputError no faces
+/// Read a mesh (OBJ, OFF, PLY, STL by extension; our own readers, every
+/// count and index checked), merging vertices with identical positions (OBJ
+/// files split them at UV seams).
+/// @throw IoError unreadable; InputError malformed, out-of-range index, no faces
 TriangleMesh readMesh(const std::string& path);
 
 /// Write a mesh (PLY, OBJ, OFF, STL by extension) through OpenMesh, atomically.

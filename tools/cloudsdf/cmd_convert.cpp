@@ -2,6 +2,7 @@
 #include "command.h"
 #include "progress.h"
 
+#include <cloudsdf/atomic_file.h>
 #include <cloudsdf/error.h>
 #include <cloudsdf/io.h>
 #include <cloudsdf/volume.h>
@@ -32,6 +33,7 @@ int runConvert(const ConvertOptions& o) {
     s.sdf.filter = !o.noFilter;
     s.sdf.normalize = !o.noNormalize;
     s.sdf.distance = parseDistanceMode(o.distance);
+    checkOutputs({o.input}, {o.output});  // before any work
     Progress progress(o.quiet);
 
     progress.phase("Loading " + o.input);

@@ -4,6 +4,7 @@
 #include "command.h"
 #include "progress.h"
 
+#include <cloudsdf/atomic_file.h>
 #include <cloudsdf/error.h>
 #include <cloudsdf/eval.h>
 
@@ -34,6 +35,7 @@ int runEval(const EvalOptions& o) {
     s.eps = o.eps;
     s.distances.clear();
     for (const std::string& d : o.distances) s.distances.push_back(parseDistanceMode(d));
+    checkOutputs({o.input}, {o.csv, o.plot});  // before any work
     Progress progress(o.quiet);
 
     progress.phase("Evaluating " + o.input);

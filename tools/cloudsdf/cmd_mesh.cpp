@@ -3,6 +3,7 @@
 #include "command.h"
 #include "progress.h"
 
+#include <cloudsdf/atomic_file.h>
 #include <cloudsdf/mesh.h>
 #include <cloudsdf/volume.h>
 
@@ -18,6 +19,7 @@ struct MeshOptions {
 };
 
 int runMesh(const MeshOptions& o) {
+    checkOutputs({o.input}, {o.output});  // before any work
     Progress progress(o.quiet);
     progress.phase("Loading " + o.input);
     const SdfVolume volume = readVolume(o.input);

@@ -57,6 +57,7 @@ int runPreprocess(PreprocessOptions& o) {
         limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                       s.threads);
 
+    if (!o.writeSplit.empty()) checkOutputs({s.split}, {o.writeSplit});  // before any work
     if (o.list) {  // the shard's shapes and the clouds they would use
         for (const ShapeId& shape : shardShapes(readSplit(s.split), s.shard)) {
             const std::string cloud = findCloud(s.source, shape);

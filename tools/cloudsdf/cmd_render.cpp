@@ -3,6 +3,7 @@
 #include "command.h"
 #include "progress.h"
 
+#include <cloudsdf/atomic_file.h>
 #include <cloudsdf/error.h>
 #include <cloudsdf/render.h>
 
@@ -28,6 +29,7 @@ int runRender(const RenderOptions& o) {
     s.elevation = o.view[1];
     s.width = o.width > 0 ? o.width : o.size;
     s.height = o.height > 0 ? o.height : o.size;
+    checkOutputs({o.input}, {o.output});  // before any work
     Progress progress(o.quiet);
     progress.phase("Rendering " + o.input);
     Image image;

@@ -10,6 +10,7 @@
 #include "command.h"
 #include "progress.h"
 
+#include <cloudsdf/atomic_file.h>
 #include <cloudsdf/error.h>
 #include <cloudsdf/sample.h>
 #include <cloudsdf/volume.h>
@@ -37,6 +38,7 @@ int runSample(const SampleOptions& o) {
         limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                       o.threads);
     o.settings.validate();  // before any work
+    checkOutputs({o.input}, {o.files.samples, o.files.normalization, o.files.surface});
     Progress progress(o.quiet);
 
     progress.phase("Loading " + o.input);

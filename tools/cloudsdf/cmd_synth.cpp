@@ -4,6 +4,7 @@
 #include "command.h"
 #include "progress.h"
 
+#include <cloudsdf/atomic_file.h>
 #include <cloudsdf/error.h>
 #include <cloudsdf/io.h>
 #include <cloudsdf/synth.h>
@@ -30,6 +31,7 @@ int runSynth(SynthOptions o) {
     std::string ext = std::filesystem::path(o.output).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
     if (ext != ".ply") throw ValueError(o.output + ": synth writes PLY point clouds (.ply)");
+    checkOutputs({}, {o.output, o.truth});  // before any work
     Progress progress(o.quiet);
     progress.phase("Sampling " + o.shape);
     std::unique_ptr<Shape> shape;

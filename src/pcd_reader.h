@@ -1,6 +1,5 @@
 #pragma once
-// Internal: the PCD reader lives in the PCL-facing object library (src/pcl/)
-// so that PCL's headers stay out of src/io.cpp. Not part of the public API.
+// Internal: the PCD reader (src/pcd_reader.cpp). Not part of the public API.
 #include "cloudsdf/cloud.h"
 
 #include <string>
@@ -8,14 +7,22 @@
 
 namespace cloudsdf::detail {
 
-/// Read the x y z fields of a .pcd file (ascii, binary or binary_compressed)
-/// through pcl::PCDReader, in the file's own units, as doubles. Nothing is
-/// dropped silently: NaN/Inf points (PCL's "missing" marker in organized
-/// clouds) and malformed ascii lines are errors, not skipped or zeroed.
+/// Read the x y z fields of a .pcd file (ascii, binary or binary_compressed),
+/// in the file's own units, as doubles. Parsed here, not by PCL: every count,
+/// size and offset of the header is checked against the bytes present before
+/// anything is allocated. Nothing is dropped silently: NaN/Inf points (PCL's
+/// "missing" marker in organized clouds) and malformed ascii lines are errors.
 /// @throw IoError    missing or unreadable file
 /// @throw InputError malformed, truncated, no points, no x/y/z field,
 ///                   non-finite coordinates. Messages name the file.
 PointCloud readPcd(const std::string& path);
+
+/// The same from bytes already in memory (`path` only names them in errors).
+PointCloud readPcdBytes(const std::string& path, std::string_view data);
+
+/// A cloud from bytes already in memory, the format from `path`'s extension
+/// (.ply .pcd .xyz .txt .csv .pts; `path` only names them). For the fuzzers.
+PointCloud readCloudBytes(const std::string& path, std::string_view data);
 
 // Shared by all readers (defined in src/io.cpp), so every format reports
 // file-system errors in the same words.
