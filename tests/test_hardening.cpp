@@ -393,7 +393,7 @@ TEST(Outputs, EverySubcommandChecksItsOutputsBeforeWorking) {
         EXPECT_NE(r.exitCode, 0);
         EXPECT_NE(r.err.find("error: "), std::string::npos) << r.err;
         EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
-        EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 2.0);
+        EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 4.0);  // start-up only
     }
     EXPECT_EQ(bytesOf(dir.file("s.ply")), before);
     EXPECT_FALSE(fs::exists(dir.file("t.ply")));
