@@ -25,7 +25,10 @@ export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$(dirname "$root")}
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DCLOUDSDF_FUZZ=ON >/dev/null
-cmake --build "$build" -j "${JOBS:-2}"
+# SANITIZE_TARGETS: build only these (with SANITIZE_TESTS, the tests they hold)
+harnesses="fuzz_cloud_ply fuzz_cloud_pcd fuzz_cloud_xyz fuzz_mesh_obj fuzz_mesh_off fuzz_mesh_ply fuzz_mesh_stl fuzz_vdb"
+# shellcheck disable=SC2086
+cmake --build "$build" -j "${JOBS:-2}" ${SANITIZE_TARGETS:+--target $SANITIZE_TARGETS cloudsdf_cli $harnesses}
 stamp "built"
 
 # Leaks are errors; a size read from a corrupt file that asks for more than
@@ -38,7 +41,10 @@ if [ -z "${SKIP_TESTS:-}" ]; then
   # Pipeline tests that take minutes under ASan (full-size conversions,
   # preprocess runs, timing claims) are left to the normal suite.
   slow='Corn50|Quickly|SameBytes|PreprocessCli|MeasurePipeline|MeasureDiagnostics|Shared|EndToEnd|Plant|PythonOpenVdb'
-  ctest --test-dir "$build" --output-on-failure -j "${JOBS:-2}" --timeout 1200 -E "$slow"
+  # SANITIZE_TESTS: a ctest -R regex to run fewer (CI: the readers' tests,
+  # the ones verified under ASan so far; docs/hardening.md)
+  ctest --test-dir "$build" --output-on-failure -j "${JOBS:-2}" --timeout 1200 -E "$slow" \
+    ${SANITIZE_TESTS:+-R "$SANITIZE_TESTS"}
   stamp "unit tests passed"
 fi
 
@@ -61,8 +67,7 @@ if [ -z "${SKIP_FUZZ:-}" ]; then
   }
   mkdir -p "$fuzz/findings"
   failed=0
-  for harness in fuzz_cloud_ply fuzz_cloud_pcd fuzz_cloud_xyz fuzz_mesh_obj fuzz_mesh_off \
-                 fuzz_mesh_ply fuzz_mesh_stl fuzz_vdb; do
+  for harness in $harnesses; do
     corpus=$fuzz/corpus/$harness
     mkdir -p "$corpus"
     cp "$fuzz/seeds/$harness"/* "$corpus"/
