@@ -16,7 +16,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
+#include <set>
 #include <thread>
 #include <tuple>
 
@@ -150,31 +152,70 @@ std::string findCloud(const std::string& source, const ShapeId& shape) {
 
 // --- shards ---------------------------------------------------------------------
 
-Shard parseShard(const std::string& text) {
+namespace {
+
+/// An integer environment variable: false when unset. @throw ValueError not an integer
+bool envInt(const char* name, long& value) {
+    const char* v = std::getenv(name);
+    if (!v) return false;
+    if (!parseInt(v, value))
+        throw ValueError(std::string("--shard slurm: ") + name + "='" + v + "' is not an integer");
+    return true;
+}
+
+}  // namespace
+
+Shard parseShard(const std::string& text, int shards, std::string* note) {
     Shard s;
     long i = 0, n = 0;
+    if (note) note->clear();
+    if (shards < 0 || shards > 1000000) throw ValueError("--shards must lie in 1..1000000");
     if (text == "slurm") {
-        const char* id = std::getenv("SLURM_ARRAY_TASK_ID");
-        const char* count = std::getenv("SLURM_ARRAY_TASK_COUNT");
-        if (!id || !count)
-            throw ValueError("--shard slurm: SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT are not "
-                             "set (run inside an sbatch --array job)");
-        long min = 0, step = 1;
-        if (!parseInt(id, i) || !parseInt(count, n))
-            throw ValueError("--shard slurm: SLURM_ARRAY_TASK_ID/COUNT are not integers");
-        if (const char* m = std::getenv("SLURM_ARRAY_TASK_MIN"); m && !parseInt(m, min))
-            throw ValueError("--shard slurm: SLURM_ARRAY_TASK_MIN is not an integer");
-        if (const char* st = std::getenv("SLURM_ARRAY_TASK_STEP"); st && !parseInt(st, step))
-            throw ValueError("--shard slurm: SLURM_ARRAY_TASK_STEP is not an integer");
-        if (step < 1 || (i - min) % step != 0)
-            throw ValueError("--shard slurm: task id " + std::to_string(i) +
-                             " does not fit the array's min and step");
-        i = (i - min) / step;
+        long id = 0;
+        if (!envInt("SLURM_ARRAY_TASK_ID", id))
+            throw ValueError("--shard slurm: SLURM_ARRAY_TASK_ID is not set (run inside an "
+                             "sbatch --array job)");
+        if (shards > 0) {  // the array index is the shard index
+            if (id < 0 || id >= shards)
+                throw ValueError("--shard slurm --shards " + std::to_string(shards) +
+                                 ": SLURM_ARRAY_TASK_ID=" + std::to_string(id) + " is not in 0.." +
+                                 std::to_string(shards - 1) +
+                                 " (with --shards N the array indices are the shards: --array=0-" +
+                                 std::to_string(shards - 1) + " or part of it)");
+            i = id;
+            n = shards;
+        } else {
+            long min = 0, max = 0, step = 1, count = 0;
+            const bool haveMin = envInt("SLURM_ARRAY_TASK_MIN", min);
+            const bool haveMax = envInt("SLURM_ARRAY_TASK_MAX", max);
+            envInt("SLURM_ARRAY_TASK_STEP", step);
+            const bool haveCount = envInt("SLURM_ARRAY_TASK_COUNT", count);
+            if (!haveMax && !haveCount)
+                throw ValueError("--shard slurm: neither SLURM_ARRAY_TASK_MAX nor "
+                                 "SLURM_ARRAY_TASK_COUNT is set (run inside an sbatch --array job)");
+            if (haveMax && !haveMin)
+                throw ValueError("--shard slurm: SLURM_ARRAY_TASK_MAX is set but SLURM_ARRAY_TASK_MIN is not");
+            if (step < 1 || id < min || (id - min) % step != 0 || (haveMax && id > max))
+                throw ValueError("--shard slurm: task id " + std::to_string(id) +
+                                 " does not fit the array's min, max and step");
+            i = (id - min) / step;
+            n = haveMax ? (max - min) / step + 1 : count;
+            if (note && haveMax && ((haveCount && count < n) || min > 1))
+                *note = "shard " + std::to_string(i) + "/" + std::to_string(n) +
+                        " from the array's range " + std::to_string(min) + "-" + std::to_string(max) +
+                        (step > 1 ? ":" + std::to_string(step) : std::string()) +
+                        (haveCount ? " (" + std::to_string(count) + " tasks submitted)" : std::string()) +
+                        "; if this resubmits part of a larger array, give --shards N (N: that "
+                        "array's task count, indices 0..N-1)";
+        }
     } else {
         const auto slash = text.find('/');
         if (slash == std::string::npos || !parseInt(text.substr(0, slash), i) ||
             !parseInt(text.substr(slash + 1), n))
             throw ValueError("--shard '" + text + "': expected i/n (e.g. 0/4) or 'slurm'");
+        if (shards > 0 && n != shards)
+            throw ValueError("--shards " + std::to_string(shards) + " goes with --shard slurm "
+                             "(or agrees with --shard i/n), not --shard " + text);
     }
     if (n < 1 || n > 1000000 || i < 0 || i >= n)
         throw ValueError("--shard " + std::to_string(i) + "/" + std::to_string(n) +
@@ -231,6 +272,7 @@ void validate(const PreprocessSettings& s) {
     if (s.jobs < 1 || s.jobs > 1024) throw ValueError("jobs must lie in 1..1024");
     if (s.threads < 0 || s.threads > 4096) throw ValueError("threads must lie in 0..4096");
     if (s.rotations < 1 || s.rotations > 1000) throw ValueError("rotations must lie in 1..1000");
+    if (s.staleAfter.count() < 0) throw ValueError("staleAfter must not be negative");
     s.sample.validate();
     const int r = s.convert.volume.resolution;
     if (r < 8 || r > 4096) throw ValueError("resolution must lie in 8..4096");
@@ -332,6 +374,25 @@ void appendDataSourceMap(const PreprocessSettings& s, const std::vector<ShapeId>
     out.commit();
 }
 
+// Temporaries a killed run left of this shard's outputs (and of the data
+// source map), where their writer is gone. Other shards' files are not looked
+// at, and a live writer's temporaries stay (atomic_file.h).
+std::vector<std::string> removeStale(const PreprocessSettings& s, const std::vector<ShapeId>& shapes) {
+    std::map<std::string, std::set<std::string>> targets;  // directory -> target file names
+    targets[s.dataDir].insert(".datasources.json");
+    for (const ShapeId& shape : shapes)
+        for (const SampleFiles& f : copyFiles(shapeFiles(s, shape), s.rotations))
+            for (const std::string* p : {&f.samples, &f.normalization, &f.surface}) {
+                const fs::path path(*p);
+                targets[path.parent_path().string()].insert(path.filename().string());
+            }
+    std::vector<std::string> removed;
+    for (const auto& [dir, names] : targets)
+        for (std::string& r : removeStaleTemporaries(dir, names, s.staleAfter))
+            removed.push_back(std::move(r));
+    return removed;
+}
+
 }  // namespace
 
 PreprocessReport preprocess(const PreprocessSettings& settings, const ShapeCallback& onShape,
@@ -341,9 +402,10 @@ PreprocessReport preprocess(const PreprocessSettings& settings, const ShapeCallb
     const std::vector<ShapeId> all = readSplit(settings.split);
     const std::vector<ShapeId> shapes = shardShapes(all, settings.shard);
     makeDirectories(settings.dataDir);
+    PreprocessReport report;
+    report.removedTemporaries = removeStale(settings, shapes);
     appendDataSourceMap(settings, shapes);
 
-    PreprocessReport report;
     report.splitShapes = all.size();
     report.outcomes.resize(shapes.size());
     for (std::size_t i = 0; i < shapes.size(); ++i) report.outcomes[i].shape = shapes[i];

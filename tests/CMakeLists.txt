@@ -28,3 +28,11 @@ add_test(NAME cli.version COMMAND cloudsdf_cli --version)
 set_tests_properties(cli.version PROPERTIES PASS_REGULAR_EXPRESSION "${PROJECT_VERSION}")
 add_test(NAME cli.bad_input COMMAND cloudsdf_cli convert /nonexistent.ply -o ${CMAKE_CURRENT_BINARY_DIR}/never.vdb)
 set_tests_properties(cli.bad_input PROPERTIES WILL_FAIL TRUE)
+
+# The Slurm array workflow against a real slurmctld + slurmd + munged started
+# on this machine (root; skipped where slurm-wlm and munge are absent; CI
+# installs them). Both CPUs: it runs two array tasks at once.
+add_test(NAME slurm.array
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/test_slurm.sh $<TARGET_FILE:cloudsdf_cli>
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/slurm-run)
+set_tests_properties(slurm.array PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 PROCESSORS 2)

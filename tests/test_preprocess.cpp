@@ -2,6 +2,7 @@
 // failures listed, deterministic sharding. Mostly through the real CLI.
 #include "support.h"
 
+#include <cloudsdf/atomic_file.h>
 #include <cloudsdf/error.h>
 #include <cloudsdf/io.h>
 #include <cloudsdf/preprocess.h>
@@ -13,6 +14,7 @@
 #include <filesystem>
 #include <set>
 #include <sstream>
+#include <unistd.h>
 #include <algorithm>
 
 using namespace cloudsdf;
@@ -233,6 +235,121 @@ TEST(Preprocess, ShardArithmetic) {
     EXPECT_THROW(shardShapes(all, {0, 0}), ValueError);
 }
 
+/// Sets Slurm's array variables for one scope (and unsets the others).
+struct SlurmEnv {
+    static constexpr const char* kNames[] = {"SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_MIN",
+                                             "SLURM_ARRAY_TASK_MAX", "SLURM_ARRAY_TASK_STEP",
+                                             "SLURM_ARRAY_TASK_COUNT"};
+    SlurmEnv(long id, long min, long max, long step, long count) {
+        const long values[] = {id, min, max, step, count};
+        for (int k = 0; k < 5; ++k) {
+            if (values[k] < 0) unsetenv(kNames[k]);
+            else setenv(kNames[k], std::to_string(values[k]).c_str(), 1);
+        }
+    }
+    ~SlurmEnv() {
+        for (const char* n : kNames) unsetenv(n);
+    }
+};
+
+TEST(Preprocess, SlurmShardFromTheArrayRange) {
+    auto shard = [](int shards = 0, std::string* note = nullptr) {
+        const Shard s = parseShard("slurm", shards, note);
+        return std::to_string(s.index) + "/" + std::to_string(s.count);
+    };
+    std::string note;
+    {   // --array=0-5, task 5
+        SlurmEnv env(5, 0, 5, 1, 6);
+        EXPECT_EQ(shard(0, &note), "5/6");
+        EXPECT_TRUE(note.empty()) << note;
+    }
+    {   // resubmitting --array=0,2,5 of it: the same shares (issue 15: was "5/3")
+        SlurmEnv env(5, 0, 5, 1, 3);
+        EXPECT_EQ(shard(0, &note), "5/6");
+        EXPECT_NE(note.find("--shards"), std::string::npos);  // but a hint in the log
+        SlurmEnv env2(2, 0, 5, 1, 3);
+        EXPECT_EQ(shard(), "2/6");
+    }
+    {   // --array=1-10 and --array=0-10:5
+        SlurmEnv a(10, 1, 10, 1, 10);
+        EXPECT_EQ(shard(0, &note), "9/10");
+        EXPECT_TRUE(note.empty()) << note;
+        SlurmEnv b(10, 0, 10, 5, 3);
+        EXPECT_EQ(shard(), "2/3");
+        SlurmEnv c(5, 0, 10, 5, 3);
+        EXPECT_EQ(shard(), "1/3");
+    }
+    {   // --array=4 alone: one shard of everything, unless --shards says otherwise
+        SlurmEnv env(4, 4, 4, 1, 1);
+        EXPECT_EQ(shard(0, &note), "0/1");
+        EXPECT_NE(note.find("--shards"), std::string::npos);
+        EXPECT_EQ(shard(10, &note), "4/10");
+        EXPECT_TRUE(note.empty());
+        EXPECT_THROW(shard(4), ValueError);  // index 4 is not a shard of 4
+    }
+    {   // without SLURM_ARRAY_TASK_MAX (very old Slurm): the task count
+        SlurmEnv env(2, 1, -1, -1, 3);
+        EXPECT_EQ(shard(), "1/3");
+    }
+    {   // ids that do not fit the range
+        SlurmEnv a(3, 0, 10, 2, 6);
+        EXPECT_THROW(shard(), ValueError);
+        SlurmEnv b(11, 0, 10, 1, 11);
+        EXPECT_THROW(shard(), ValueError);
+        SlurmEnv c(-1, 0, 10, 1, 11);  // no task id
+        EXPECT_THROW(shard(), ValueError);
+        EXPECT_THROW(shard(3), ValueError);
+    }
+    EXPECT_EQ(parseShard("1/4", 4).count, 4);
+    EXPECT_THROW(parseShard("1/4", 3), ValueError);
+}
+
+TEST(PreprocessCli, ShardsSurviveResubmittingSomeIndices) {
+    Source src;
+    nlohmann::json j;
+    for (int i = 0; i < 20; ++i) j["ds"]["c"].push_back("s" + std::to_string(100 + i));
+    const std::string split = src.split("s.json", j.dump());
+    const std::string base = std::string(CLOUDSDF_CLI) + " preprocess --list --source " + src.root +
+                             " --split " + split + " --data-dir " + src.dir.file("data");
+    auto list = [&](const std::string& env, const std::string& args) {
+        return run("env -u SLURM_ARRAY_TASK_COUNT -u SLURM_ARRAY_TASK_MAX -u SLURM_ARRAY_TASK_MIN "
+                   "-u SLURM_ARRAY_TASK_STEP " + env + " " + base + " " + args);
+    };
+    for (int i : {0, 2, 5}) {
+        // --array=0,2,5 resubmitted from a first --array=0-5
+        const RunResult want = runCli(base.substr(base.find(' ') + 1) + " --shard " +
+                                      std::to_string(i) + "/6");
+        ASSERT_EQ(want.exitCode, 0) << want.err;
+        const RunResult got = list("SLURM_ARRAY_TASK_ID=" + std::to_string(i) +
+                                       " SLURM_ARRAY_TASK_MIN=0 SLURM_ARRAY_TASK_MAX=5"
+                                       " SLURM_ARRAY_TASK_STEP=1 SLURM_ARRAY_TASK_COUNT=3",
+                                   "--shard slurm");
+        ASSERT_EQ(got.exitCode, 0) << got.err;
+        EXPECT_EQ(got.out, want.out);
+        EXPECT_NE(got.err.find("note: "), std::string::npos) << got.err;
+        // --array=5 --shards 6
+        const RunResult one = list("SLURM_ARRAY_TASK_ID=" + std::to_string(i) +
+                                       " SLURM_ARRAY_TASK_MIN=" + std::to_string(i) +
+                                       " SLURM_ARRAY_TASK_MAX=" + std::to_string(i) +
+                                       " SLURM_ARRAY_TASK_COUNT=1",
+                                   "--shard slurm --shards 6");
+        ASSERT_EQ(one.exitCode, 0) << one.err;
+        EXPECT_EQ(one.out, want.out);
+        EXPECT_TRUE(one.err.empty()) << one.err;
+    }
+    // mistakes: one error line, nonzero
+    for (const auto& [env, args] : std::vector<std::pair<std::string, std::string>>{
+             {"SLURM_ARRAY_TASK_ID=6", "--shard slurm --shards 6"},
+             {"SLURM_ARRAY_TASK_ID=1", "--shards 6"},
+             {"SLURM_ARRAY_TASK_ID=1", "--shard 1/4 --shards 6"},
+             {"SLURM_ARRAY_TASK_ID=x SLURM_ARRAY_TASK_COUNT=3", "--shard slurm"}}) {
+        const RunResult r = list(env, args);
+        EXPECT_NE(r.exitCode, 0) << args;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << "\n" << r.err;
+        EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+    }
+}
+
 // --- the split and the lookup -----------------------------------------------------------
 
 TEST(Preprocess, ReadSplitSortsAndRejectsMalformedFiles) {
@@ -341,4 +458,103 @@ TEST(PreprocessCli, CtrlCLeavesNoPartialFileAndARerunResumes) {
     const RunResult third = runCli(args.substr(1));
     ASSERT_EQ(third.exitCode, 0) << third.err;
     EXPECT_NE(third.out.find("0 done, " + std::to_string(shapes) + " skipped"), std::string::npos) << third.out;
+}
+
+// --- what Slurm sends: SIGTERM (scancel, time limit, preemption), SIGHUP, SIGKILL ------------
+
+TEST(PreprocessCli, TermAndHupStopCleanlyAndARunAfterKillRemovesItsTemporaries) {
+    ScratchDir dir;
+    const std::string root = dir.file("scans");
+    fs::create_directories(root + "/plants");
+    nlohmann::json split;
+    const int shapes = 8;  // signals after 1, 2, 3 complete shapes
+    for (int i = 0; i < shapes; ++i) {
+        const std::string name = "s" + std::to_string(i);
+        writeCloudPly(root + "/plants/" + name + ".ply",
+                      ellipsoid(10000, Vec3(i, 0, 0), Vec3(1, 0.5 + 0.02 * i, 0.4)));
+        split["ds"]["plants"].push_back(name);
+    }
+    writeText(dir.file("split.json"), split.dump());
+    const std::string data = dir.file("data");
+    const std::string cmd = std::string(CLOUDSDF_CLI) + " preprocess -q --source " + root +
+                            " --split " + dir.file("split.json") + " --data-dir " + data +
+                            " --resolution 64 --count 20000 --surface-count 1000";
+    auto temporaries = [&] {
+        std::vector<std::string> t;
+        for (const std::string& f : treeFiles(data))
+            if (parseTemporaryName(fs::path(f).filename().string())) t.push_back(f);
+        return t;
+    };
+    auto complete = [&] {  // shapes with all three files
+        std::size_t n = 0;
+        for (int i = 0; i < shapes; ++i) {
+            const std::string s = "/ds/plants/s" + std::to_string(i);
+            n += fileExists(data + "/SdfSamples" + s + ".npz") &&
+                 fileExists(data + "/NormalizationParameters" + s + ".npz") &&
+                 fileExists(data + "/SurfaceSamples" + s + ".ply");
+        }
+        return n;
+    };
+    // start it, signal it once `need` shapes are complete (so mid-shape), wait: "pid exit-code"
+    writeText(dir.file("cut.sh"),
+              "sig=$1; need=$2; shift 2\n"
+              "\"$@\" > " + dir.file("out.txt") + " & p=$!\n"
+              "while kill -0 $p 2>/dev/null; do\n"
+              "  [ $(find " + data + "/SurfaceSamples -name '[!.]*.ply' 2>/dev/null | wc -l) -ge $need ] && break\n"
+              "  sleep 0.05\n"
+              "done\n"
+              "kill -$sig $p 2>/dev/null; wait $p; echo \"$p $?\"\n");
+    auto cut = [&](const std::string& sig) {
+        RunResult r = run("bash " + dir.file("cut.sh") + " " + sig + " " +
+                          std::to_string(complete() + 1) + " " + cmd);
+        r.out = readText(dir.file("out.txt")) + "|" + r.out;  // cloudsdf's stdout | "pid code"
+        return r;
+    };
+    for (const auto& [sig, code] : {std::pair<std::string, int>{"TERM", 143}, {"HUP", 129}}) {
+        const RunResult r = cut(sig);
+        const std::string status = r.out.substr(r.out.find('|') + 1);
+        ASSERT_EQ(std::stoi(status.substr(status.find(' ') + 1)), code) << r.out << r.err;
+        EXPECT_EQ(r.err, "error: interrupted by SIG" + sig + "\n");  // one line, nothing else
+        EXPECT_EQ(temporaries(), std::vector<std::string>{}) << sig;
+        EXPECT_EQ(r.out.find('|'), 0u) << r.out;  // no summary of an unfinished run
+    }
+    const std::size_t before = complete();
+    EXPECT_GE(before, 2u);
+    EXPECT_LT(before, std::size_t(shapes));
+
+    // SIGKILL: nothing can clean up; what it leaves (and what we plant under
+    // its pid) goes on the next run, but not another live writer's temporary
+    const RunResult killed = cut("KILL");
+    const long pid = std::stol(killed.out.substr(killed.out.find('|') + 1));
+    const std::string dirOf = data + "/SdfSamples/ds/plants/";
+    const std::string host = temporaryHost();
+    auto planted = [&](const std::string& stem, long writer) {
+        const std::string path = dirOf + "." + stem + ".cloudsdf-tmp." + host + "." +
+                                 std::to_string(writer) + ".77.npz";
+        writeText(path, "partial");
+        return path;
+    };
+    const std::size_t afterKill = complete();
+    const std::string stale = planted("s7", pid);
+    const std::string zipStale = planted("s6", pid) + ".Xy12Zw";
+    writeText(zipStale, "partial");
+    const std::string liveWriter = planted("s5", getpid());  // this test process: alive
+    const std::string otherShape = planted("zz", pid);        // not a target of this split
+    const RunResult again = run(cmd);
+    ASSERT_EQ(again.exitCode, 0) << again.err;
+    EXPECT_NE(again.out.find("stale temporaries of a killed run removed"), std::string::npos)
+        << again.out;
+    EXPECT_FALSE(fileExists(stale));
+    EXPECT_FALSE(fileExists(zipStale));
+    EXPECT_FALSE(fileExists(zipStale.substr(0, zipStale.size() - 7)));
+    EXPECT_TRUE(fileExists(liveWriter));
+    EXPECT_TRUE(fileExists(otherShape));
+    fs::remove(liveWriter);
+    fs::remove(otherShape);
+    EXPECT_EQ(temporaries(), std::vector<std::string>{});
+    EXPECT_EQ(complete(), std::size_t(shapes));
+    // ... and it redid only what was missing
+    EXPECT_NE(again.out.find(std::to_string(shapes - afterKill) + " done, " +
+                             std::to_string(afterKill) + " skipped"),
+              std::string::npos) << again.out;
 }

@@ -6,6 +6,7 @@ packages=(build-essential cmake ninja-build pkg-config
           libcli11-dev libzip-dev zlib1g-dev libpng-dev nlohmann-json3-dev libnanoflann-dev
           libgtest-dev libblosc-dev
           python3 python3-numpy python3-openvdb python3-open3d)
+[ "${CLOUDSDF_WITH_SLURM:-0}" = 1 ] && packages+=(slurm-wlm munge)  # tests/slurm: a real Slurm
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

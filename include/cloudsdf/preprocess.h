@@ -16,7 +16,9 @@
 // Resume: a shape whose every output exists is skipped; every file is
 // written beside its target and renamed into place only once all of a
 // shape's files are written, so a crash or Ctrl-C never leaves a partial
-// shape (at worst hidden temporaries, ".<name>.tmp*", after a hard kill).
+// shape. SIGKILL can leave hidden temporaries (".<name>.cloudsdf-tmp.*",
+// see atomic_file.h); the next run over the same shard removes those whose
+// writer is gone (never a live task's) and redoes what is missing.
 // A bad shape (missing or corrupt cloud, degenerate geometry) is recorded
 // with its reason and the run goes on.
 #include "cloudsdf/sample.h"
@@ -24,6 +26,7 @@
 
 #include <openvdb/util/NullInterrupter.h>
 
+#include <chrono>
 #include <functional>
 #include <string>
 #include <vector>
@@ -67,11 +70,21 @@ struct Shard {
     int count = 1;
 };
 
-/// "i/n" (0 <= i < n) or "slurm": i and n from SLURM_ARRAY_TASK_ID and
-/// SLURM_ARRAY_TASK_COUNT (i = (ID - SLURM_ARRAY_TASK_MIN) / SLURM_ARRAY_TASK_STEP
-/// when those are set, so --array=1-10 and --array=0-18:2 work too).
-/// @throw ValueError malformed, out of range, or slurm variables unset
-Shard parseShard(const std::string& text);
+/// "i/n" (0 <= i < n) or "slurm", from the array job's variables:
+///  - `shards` = 0: the array's range is the shard list, so that resubmitting
+///    some of its indices (--array=0,2,5 of a first --array=0-5) keeps every
+///    task's share: n = (SLURM_ARRAY_TASK_MAX - MIN) / STEP + 1 and
+///    i = (SLURM_ARRAY_TASK_ID - MIN) / STEP (--array=1-10 and 0-18:2 work);
+///    without SLURM_ARRAY_TASK_MAX (very old Slurm) n = SLURM_ARRAY_TASK_COUNT.
+///  - `shards` = N > 0 (--shards N): the array index is the shard index,
+///    i = SLURM_ARRAY_TASK_ID, 0 <= i < N, whatever subset was submitted
+///    (--array=4 --shards 10 redoes shard 4 of 10).
+/// `note`, when given, is set to a one-line hint when the submitted array
+/// does not look like the whole range (a list with holes, or a start above
+/// 1) and `shards` = 0, so n may not be the first submission's count.
+/// @throw ValueError malformed, out of range, slurm variables unset, or
+///        `shards` with "i/n" that disagrees
+Shard parseShard(const std::string& text, int shards = 0, std::string* note = nullptr);
 
 /// The instances of one shard, in order. @throw ValueError bad shard
 std::vector<ShapeId> shardShapes(const std::vector<ShapeId>& sorted, const Shard& shard);
@@ -92,6 +105,11 @@ struct PreprocessSettings {
     int threads = 0;
     Shard shard;
     bool overwrite = false;  ///< redo shapes whose outputs exist {false}
+    /// Temporaries of this shard's outputs left by a killed run are removed
+    /// at the start when their writer is gone: a process of this host that
+    /// no longer runs, or, for other hosts (whose processes cannot be looked
+    /// up), a file untouched for longer than this {6 h}.
+    std::chrono::seconds staleAfter{6 * 3600};
 };
 
 /// The output files of a shape (copy 0 .. K-1 names: copyFiles).
@@ -111,6 +129,7 @@ struct PreprocessReport {
     std::size_t splitShapes = 0;         ///< instances in the whole split
     std::vector<ShapeOutcome> outcomes;  ///< this shard's shapes, in list order
     double seconds = 0;                  ///< wall time of the run
+    std::vector<std::string> removedTemporaries;  ///< stale ones of a killed run
     std::size_t count(ShapeOutcome::Status s) const;
     std::vector<ShapeOutcome> failed() const;
 };

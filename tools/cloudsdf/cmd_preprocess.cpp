@@ -1,11 +1,13 @@
 // cloudsdf preprocess: DeepSDF's preprocess_data.py for point clouds.
 //
 //     cloudsdf preprocess --source scans/ --split train.json --data-dir data/ \
-//         [--name corn50] [--jobs N] [--shard i/n | --shard slurm]
+//         [--name corn50] [--jobs N] [--shard i/n | --shard slurm [--shards N]]
 //
 // Writes data/SdfSamples/<dataset>/<class>/<instance>.npz,
 // data/NormalizationParameters/..., data/SurfaceSamples/....ply; skips shapes
 // already done; goes on past bad clouds and lists them at the end (exit 1).
+// SIGINT / SIGTERM / SIGHUP stop it after the shapes in flight are abandoned
+// (their temporaries removed), exit 128 + signal; a rerun resumes.
 // Cloud lookup: see findCloud in include/cloudsdf/preprocess.h.
 #include "command.h"
 #include "progress.h"
@@ -28,6 +30,7 @@ namespace {
 struct PreprocessOptions {
     PreprocessSettings settings;
     std::string shard;
+    int shards = 0;
     std::string writeSplit;
     bool list = false, quiet = false, noFilter = false;
 };
@@ -51,7 +54,10 @@ const char* statusWord(ShapeOutcome::Status s) {
 int runPreprocess(PreprocessOptions& o) {
     PreprocessSettings& s = o.settings;
     s.convert.sdf.filter = !o.noFilter;
-    if (!o.shard.empty()) s.shard = parseShard(o.shard);
+    if (o.shards > 0 && o.shard.empty()) throw ValueError("--shards N goes with --shard slurm");
+    std::string shardNote;
+    if (!o.shard.empty()) s.shard = parseShard(o.shard, o.shards, &shardNote);
+    if (!shardNote.empty()) std::fprintf(stderr, "note: %s\n", shardNote.c_str());
     std::unique_ptr<tbb::global_control> limit;
     if (s.threads > 0)
         limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
@@ -99,6 +105,8 @@ int runPreprocess(PreprocessOptions& o) {
                 report.splitShapes, report.outcomes.size(), s.shard.index, s.shard.count,
                 report.count(ShapeOutcome::Done), report.count(ShapeOutcome::Skipped), failed.size());
     if (doneShapes) std::printf("; %.2f s per converted shape", doneSeconds / doneShapes);
+    if (!report.removedTemporaries.empty())
+        std::printf("; %zu stale temporaries of a killed run removed", report.removedTemporaries.size());
     std::printf("; %.1f s in all\n", report.seconds);
     if (!failed.empty()) {
         std::fprintf(stderr, "error: %zu of %zu shapes failed:\n", failed.size(), report.outcomes.size());
@@ -129,8 +137,13 @@ std::function<int()> setupPreprocess(CLI::App& app) {
                    "threads in all (0: every core), shared among the jobs")
         ->capture_default_str()->check(CLI::Range(0, 4096));
     app.add_option("--shard", o->shard,
-                   "i/n: only shapes k with k mod n == i of the sorted list; 'slurm': i and n "
-                   "from SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT");
+                   "i/n: only shapes k with k mod n == i of the sorted list; 'slurm': from the "
+                   "array job, i = (SLURM_ARRAY_TASK_ID - MIN) / STEP of n = (MAX - MIN) / STEP + 1 "
+                   "(the array's range, so resubmitting some indices keeps the shares)");
+    app.add_option("--shards", o->shards,
+                   "with --shard slurm: n = N and i = SLURM_ARRAY_TASK_ID (0..N-1), whatever "
+                   "subset of the indices was submitted (e.g. --array=4 --shards 10)")
+        ->check(CLI::Range(1, 1000000));
     app.add_flag("--overwrite", s.overwrite, "redo shapes whose outputs already exist");
     app.add_flag("--list", o->list, "print this shard's shapes and their clouds, do nothing else");
     app.add_option("--write-split", o->writeSplit,

@@ -10,8 +10,10 @@
 #include <openvdb/openvdb.h>
 
 #include <algorithm>
+#include <csignal>
 #include <cstdio>
 #include <exception>
+#include <unistd.h>
 
 namespace cloudsdf::cli {
 std::vector<Command>& commands() {
@@ -49,8 +51,11 @@ int main(int argc, char** argv) {
     try {
         return action ? action() : 1;
     } catch (const cloudsdf::Interrupted&) {
-        std::fprintf(stderr, "\nerror: interrupted\n");
-        return 130;
+        // 128 + signal, as a shell reports a process killed by it (SIGINT 130, SIGTERM 143)
+        const int sig = interruptSignal() > 0 ? interruptSignal() : SIGINT;
+        const char* name = sig == SIGTERM ? "SIGTERM" : sig == SIGHUP ? "SIGHUP" : "SIGINT";
+        std::fprintf(stderr, "%serror: interrupted by %s\n", isatty(STDERR_FILENO) ? "\n" : "", name);
+        return 128 + sig;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "error: %s\n", e.what());
         return 1;

@@ -10,12 +10,27 @@ namespace cloudsdf::cli {
 
 namespace {
 std::atomic<bool> gInterrupted{false};
+std::atomic<int> gSignal{0};
 std::mutex gPrintMutex;
-extern "C" void onSigint(int) { gInterrupted = true; }
+static_assert(std::atomic<bool>::is_always_lock_free && std::atomic<int>::is_always_lock_free,
+              "the signal handler needs lock-free atomics");
+extern "C" void onInterrupt(int sig) {
+    int none = 0;
+    gSignal.compare_exchange_strong(none, sig);  // the first signal names the exit code
+    gInterrupted = true;
+}
 }  // namespace
 
 bool interruptRequested() { return gInterrupted.load(); }
-void installInterruptHandler() { std::signal(SIGINT, onSigint); }
+int interruptSignal() { return gSignal.load(); }
+
+void installInterruptHandler() {
+    struct sigaction action {};
+    action.sa_handler = onInterrupt;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESTART;  // reads and writes go on; the work stops at its next poll
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaction(sig, &action, nullptr);
+}
 
 Progress::Progress(bool quiet) : quiet_(quiet), tty_(isatty(STDERR_FILENO) != 0) {}
 

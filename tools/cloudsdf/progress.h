@@ -32,8 +32,12 @@ private:
     std::chrono::steady_clock::time_point phaseStart_;
 };
 
-/// Set by SIGINT; polled by Progress::wasInterrupted.
+/// Set by SIGINT, SIGTERM (what Slurm sends on scancel, time limit and
+/// preemption) and SIGHUP; polled by Progress::wasInterrupted. The command
+/// then stops at its next poll, its temporaries removed as the stack unwinds.
 bool interruptRequested();
+/// The first of those signals received, 0 if none: the exit code is 128 + it.
+int interruptSignal();
 void installInterruptHandler();
 
 }  // namespace cloudsdf::cli
