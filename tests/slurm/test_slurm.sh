@@ -40,9 +40,20 @@ rm -rf "$WORK"
 mkdir -p "$WORK"
 WORK=$(readlink -f "$WORK")
 chmod 755 "$WORK"
-# munged wants its socket's directory reachable by all and not writable by others
-SOCKDIR=$WORK
-if [ ${#WORK} -gt 80 ]; then SOCKDIR=$(mktemp -d /tmp/cloudsdf-slurm.XXXXXX); chmod 755 "$SOCKDIR"; fi
+# munged wants its socket's directory and every parent searchable by all, and
+# a short socket path: else its files go to a private directory under /tmp
+MUNGE=$WORK
+reachable() {
+    local d=$1
+    while [ "$d" != / ]; do
+        [ -n "$(find "$d" -maxdepth 0 -perm -o+x)" ] || return 1
+        d=$(dirname "$d")
+    done
+}
+if [ ${#WORK} -gt 80 ] || ! reachable "$WORK"; then
+    MUNGE=$(mktemp -d /tmp/cloudsdf-munge.XXXXXX)
+    chmod 755 "$MUNGE"
+fi
 mkdir -p "$WORK"/{state,spool,log,logs,src/plants}
 
 free_ports() {  # two free TCP ports on localhost
@@ -67,25 +78,25 @@ cleanup() {
             sleep 0.2
         done
     fi
-    for d in slurmd slurmctld munged; do
-        [ -f "$WORK/$d.pid" ] || continue
-        pid=$(cat "$WORK/$d.pid")
+    for pidfile in "$WORK/slurmd.pid" "$WORK/slurmctld.pid" "$MUNGE/munged.pid"; do
+        [ -f "$pidfile" ] || continue
+        pid=$(cat "$pidfile")
         kill "$pid" 2>/dev/null
         for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
         kill -9 "$pid" 2>/dev/null
-        rm -f "$WORK/$d.pid"
+        rm -f "$pidfile"
     done
-    [ "$SOCKDIR" != "$WORK" ] && rm -rf "$SOCKDIR"
+    [ "$MUNGE" != "$WORK" ] && rm -rf "$MUNGE"
 }
 trap cleanup EXIT
 trap 'exit 1' INT TERM HUP
 
 # --- the cluster: one node, this machine -------------------------------------------
-dd if=/dev/urandom of="$WORK/munge.key" bs=1024 count=1 status=none
-chmod 600 "$WORK/munge.key"
-munged --key-file="$WORK/munge.key" --socket="$SOCKDIR/munge.sock" --pid-file="$WORK/munged.pid" \
-       --log-file="$WORK/log/munged.log" --seed-file="$WORK/munged.seed" ||
-    { cat "$WORK/log/munged.log"; fail "munged did not start"; }
+dd if=/dev/urandom of="$MUNGE/munge.key" bs=1024 count=1 status=none
+chmod 600 "$MUNGE/munge.key"
+munged --key-file="$MUNGE/munge.key" --socket="$MUNGE/munge.sock" --pid-file="$MUNGE/munged.pid" \
+       --log-file="$MUNGE/munged.log" --seed-file="$MUNGE/munged.seed" ||
+    { cat "$MUNGE/munged.log"; fail "munged did not start"; }
 cat > "$WORK/slurm.conf" <<EOF
 ClusterName=cloudsdftest
 SlurmctldHost=$NODE(127.0.0.1)
@@ -95,7 +106,7 @@ SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
 CredType=cred/munge
-AuthInfo=socket=$SOCKDIR/munge.sock
+AuthInfo=socket=$MUNGE/munge.sock
 StateSaveLocation=$WORK/state
 SlurmdSpoolDir=$WORK/spool
 SlurmctldPidFile=$WORK/slurmctld.pid
