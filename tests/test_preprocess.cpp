@@ -441,6 +441,7 @@ TEST(PreprocessCli, CtrlCLeavesNoPartialFileAndARerunResumes) {
         const std::string name = fs::path(f).filename().string();
         EXPECT_TRUE(name == ".datasources.json" || name[0] != '.') << "temporary left: " << f;
         EXPECT_EQ(name.find(".tmp"), std::string::npos) << "temporary left: " << f;
+        EXPECT_FALSE(parseTemporaryName(name)) << "temporary left: " << f;
         if (fs::path(f).extension() == ".npz" && f.rfind("SdfSamples/", 0) == 0) {
             ++finished;
             const auto s = python("samples_summary.py", data + "/" + f);
