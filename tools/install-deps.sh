@@ -7,6 +7,7 @@ packages=(build-essential cmake ninja-build pkg-config
           libgtest-dev libblosc-dev
           clang-14 libfuzzer-14-dev libclang-rt-14-dev
           python3 python3-numpy python3-openvdb python3-open3d)
+[ "${CLOUDSDF_WITH_SLURM:-0}" = 1 ] && packages+=(slurm-wlm munge)  # tests/slurm: a real Slurm
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
