@@ -23,8 +23,8 @@ constexpr int kDim = 8;                  // voxels along a leaf's edge
 constexpr int kVoxels = kDim * kDim * kDim;
 constexpr std::uint16_t kNone = 0xffff;  // a voxel in no component
 // The wall must close the gaps of a random sample: dist(x) on the surface
-// in its largest gaps came to 0.8-1.1 times the 99th percentile spacing on
-// random spheres (the 90th left holes in noisy ones; docs/parameters.md,
+// in its largest gaps came to 0.65-0.97 times the 99th percentile spacing
+// on random spheres (the 90th left holes in noisy ones; docs/parameters.md,
 // "Sign"). Thicker walls hand more of the work to the normals of step 3.
 constexpr double kWallSpacings = 1.0;
 constexpr double kWallQuantile = 0.99;

@@ -36,7 +36,8 @@ struct SdfSettings {
                                         ///< cloud is taken as already normalized
     VisibilitySettings visibility;
     /// vis(x): the paper's HPR alone, or HPR with closed parts made solid
-    /// (docs/parameters.md, "Sign", measures both) {Solid}
+    /// (docs/parameters.md, "Sign", measures both) {Solid}. Solid acts on
+    /// the sampled band (buildVolume); CloudSdf::sign() is eq. (2) alone.
     SignMode sign = SignMode::Solid;
     double eps = 0.02;                  ///< eps of eq. (1), normalized units {0.02}
     /// dist(x): Point is eq. (3); Plane removes its sparse-sampling
