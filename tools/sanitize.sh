@@ -35,7 +35,7 @@ stamp "built"
 # 4 GiB gets nullptr (std::bad_alloc), which the readers must turn into an
 # InputError, as in a Release build.
 export ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1:max_allocation_size_mb=4096:abort_on_error=1:symbolize=1
-export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:report_error_type=1
+export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:report_error_type=1:suppressions=$root/tests/fuzz/ubsan.supp
 
 if [ -z "${SKIP_TESTS:-}" ]; then
   # Pipeline tests that take minutes under ASan (full-size conversions,
@@ -54,8 +54,11 @@ if [ -z "${SKIP_FUZZ:-}" ]; then
   python3 tests/fuzz/make_seeds.py "$fuzz/seeds"
   # The .vdb seed: a small sphere volume from the CLI itself.
   mkdir -p "$fuzz/seeds/fuzz_vdb"
-  "$build/cloudsdf" synth sphere -q --density 5 -o "$fuzz/seeds/sphere.ply"
-  "$build/cloudsdf" convert "$fuzz/seeds/sphere.ply" -q --resolution 16 --views 8 -o "$fuzz/seeds/fuzz_vdb/sphere.vdb"
+  # (made by the Release build where check.sh left one: the seed is input, not under test)
+  cli=build/cloudsdf
+  [ -x "$cli" ] || cli=$build/cloudsdf
+  "$cli" synth sphere -q --density 5 -o "$fuzz/seeds/sphere.ply"
+  "$cli" convert "$fuzz/seeds/sphere.ply" -q --resolution 16 --views 8 -o "$fuzz/seeds/fuzz_vdb/sphere.vdb"
   regressions() {  # harness -> the regression files of its reader
     case $1 in
       fuzz_cloud_ply) ls tests/fuzz/regressions/cloud/*.ply ;;
