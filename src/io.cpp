@@ -11,6 +11,7 @@
 
 #include "cloudsdf/atomic_file.h"
 #include "cloudsdf/error.h"
+#include "words.h"
 #include "mesh_read.h"
 #include "pcd_reader.h"
 
@@ -82,12 +83,13 @@ bool parseNumber(std::string_view token, double& value) {
 }  // namespace detail
 
 namespace {
+using detail::isSpace;
+using detail::splitWords;
 
 using detail::parseNumber;
 
 constexpr bool kHostBigEndian = __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__;
 
-bool isSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
 
 std::string_view trimLeft(std::string_view s) {
     size_t i = 0;
@@ -95,16 +97,6 @@ std::string_view trimLeft(std::string_view s) {
     return s.substr(i);
 }
 
-void splitWords(std::string_view line, std::vector<std::string_view>& words) {
-    words.clear();
-    size_t i = 0;
-    while (i < line.size()) {
-        while (i < line.size() && isSpace(line[i])) ++i;
-        const size_t start = i;
-        while (i < line.size() && !isSpace(line[i])) ++i;
-        if (i > start) words.push_back(line.substr(start, i - start));
-    }
-}
 
 /// Walks a buffer line by line ('\n', with a trailing '\r' dropped), counting
 /// lines from 1 so that messages can point at them.
@@ -122,6 +114,12 @@ struct LineCursor {
         pos = end + 1;
         ++lineNo;
         return true;
+    }
+    /// The next line that is not blank (ASCII PLY bodies pass those over).
+    bool nextItem(std::string_view& line) {
+        while (next(line))
+            if (!trimLeft(line).empty()) return true;
+        return false;
     }
 };
 
@@ -465,21 +463,16 @@ PointCloud readAsciiPly(const std::string& path, std::string_view data, const Pl
     LineCursor cur{data, header.bodyOffset, header.lines};
     std::string_view line;
     // One item per line; blank lines carry nothing and are passed over.
-    auto nextItem = [&] {
-        while (cur.next(line))
-            if (!trimLeft(line).empty()) return true;
-        return false;
-    };
     for (size_t e = 0; e < layout.element; ++e)
         for (uint64_t i = 0; i < header.elements[e].count; ++i)
-            if (!nextItem()) throw truncated(path, header.elements[e], i);
+            if (!cur.nextItem(line)) throw truncated(path, header.elements[e], i);
 
     const PlyElement& vertex = header.elements[layout.element];
     PointCloud out;
     out.reserve(static_cast<size_t>(std::min<uint64_t>(vertex.count, data.size() / 6)));
     std::vector<std::string_view> words;
     for (uint64_t i = 0; i < vertex.count; ++i) {
-        if (!nextItem()) throw truncated(path, vertex, i);
+        if (!cur.nextItem(line)) throw truncated(path, vertex, i);
         // Built only on error: one string per line would cost more than parsing it.
         const auto at = [&] { return path + ": line " + std::to_string(cur.lineNo) + ": "; };
         splitWords(line, words);
@@ -707,11 +700,6 @@ void readAsciiPlyMesh(const std::string& path, std::string_view data, const PlyH
                       const VertexLayout& layout, TriangleMesh& mesh) {
     LineCursor cur{data, header.bodyOffset, header.lines};
     std::string_view line;
-    auto nextItem = [&] {
-        while (cur.next(line))
-            if (!trimLeft(line).empty()) return true;
-        return false;
-    };
     std::vector<std::string_view> words;
     std::vector<double> ring;
     for (size_t e = 0; e < header.elements.size(); ++e) {
@@ -721,7 +709,7 @@ void readAsciiPlyMesh(const std::string& path, std::string_view data, const PlyH
             throw InputError(path + ": " + std::to_string(element.count) + " vertices are too many");
         if (isVertex) mesh.vertices.reserve(size_t(std::min<uint64_t>(element.count, data.size() / 6)));
         for (uint64_t i = 0; i < element.count; ++i) {
-            if (!nextItem()) throw truncated(path, element, i);
+            if (!cur.nextItem(line)) throw truncated(path, element, i);
             if (!isVertex && !isFace) continue;
             const auto at = [&] { return path + ": line " + std::to_string(cur.lineNo) + ": "; };
             splitWords(line, words);

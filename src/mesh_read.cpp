@@ -9,6 +9,7 @@
 #include "mesh_read.h"
 
 #include "cloudsdf/error.h"
+#include "words.h"
 #include "pcd_reader.h"  // parseNumber
 
 #include <charconv>
@@ -24,23 +25,8 @@ namespace {
 
 constexpr int64_t kMaxIndex = std::numeric_limits<int>::max() - 1;
 
-bool isSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
 
-void splitWords(std::string_view line, std::vector<std::string_view>& words) {
-    words.clear();
-    size_t i = 0;
-    while (i < line.size()) {
-        while (i < line.size() && isSpace(line[i])) ++i;
-        const size_t start = i;
-        while (i < line.size() && !isSpace(line[i])) ++i;
-        if (i > start) words.push_back(line.substr(start, i - start));
-    }
-}
 
-std::string clip(std::string_view s) {
-    constexpr size_t kMax = 40;
-    return s.size() <= kMax ? std::string(s) : std::string(s.substr(0, kMax)) + "...";
-}
 
 struct Lines {
     std::string_view data;
@@ -93,7 +79,7 @@ TriangleMesh readObj(const std::string& path, std::string_view data) {
             Vec3 p;
             for (int a = 0; a < 3; ++a)
                 if (!parseNumber(words[1 + a], p[a]))
-                    throw InputError(at() + "'" + clip(words[1 + a]) + "' is not a number");
+                    throw InputError(at() + "'" + clipWord(words[1 + a]) + "' is not a number");
             if (mesh.vertices.size() >= size_t(kMaxIndex)) throw InputError(at() + "too many vertices");
             mesh.vertices.push_back(p);
         } else if (words[0] == "f") {
@@ -104,12 +90,12 @@ TriangleMesh readObj(const std::string& path, std::string_view data) {
                 const std::string_view ref = words[k].substr(0, words[k].find('/'));
                 int64_t i = 0;
                 if (!parseInt(ref, i) || i == 0)
-                    throw InputError(at() + "bad face vertex '" + clip(words[k]) + "'");
+                    throw InputError(at() + "bad face vertex '" + clipWord(words[k]) + "'");
                 // 1-based; negative counts back from the last vertex so far.
                 const int64_t n = int64_t(mesh.vertices.size());
                 const int64_t index = i > 0 ? i - 1 : n + i;
                 if (index < 0 || index > kMaxIndex)
-                    throw InputError(at() + "face vertex '" + clip(words[k]) +
+                    throw InputError(at() + "face vertex '" + clipWord(words[k]) +
                                      "' is out of range (" + std::to_string(n) + " vertices so far)");
                 ring.push_back(index);
             }
@@ -139,7 +125,7 @@ TriangleMesh readOff(const std::string& path, std::string_view data) {
     if (!next() || words[0].size() < 3 || words[0].substr(words[0].size() - 3) != "OFF")
         throw InputError(path + ": not an OFF file (the first word is not OFF)");
     if (words[0] != "OFF" && words[0] != "COFF" && words[0] != "NOFF" && words[0] != "CNOFF")
-        throw InputError(path + ": unsupported OFF variant '" + clip(words[0]) + "'");
+        throw InputError(path + ": unsupported OFF variant '" + clipWord(words[0]) + "'");
     if (words.size() > 1 && words[1] == "BINARY")
         throw InputError(path + ": binary OFF is not supported");
     std::vector<std::string_view> counts(words.begin() + 1, words.end());
@@ -169,7 +155,7 @@ TriangleMesh readOff(const std::string& path, std::string_view data) {
         Vec3 p;
         for (int a = 0; a < 3; ++a)
             if (!parseNumber(words[a], p[a]))
-                throw InputError(at() + "'" + clip(words[a]) + "' is not a number");
+                throw InputError(at() + "'" + clipWord(words[a]) + "' is not a number");
         mesh.vertices.push_back(p);
     }
     std::vector<int64_t> ring;
@@ -181,14 +167,14 @@ TriangleMesh readOff(const std::string& path, std::string_view data) {
         int64_t n = 0;
         if (!parseInt(words[0], n) || n < 3 || uint64_t(n) > words.size() - 1)
             throw InputError(at() + "face " + std::to_string(f) + " has a bad vertex count '" +
-                             clip(words[0]) + "' (" + std::to_string(words.size() - 1) +
+                             clipWord(words[0]) + "' (" + std::to_string(words.size() - 1) +
                              " values follow)");
         ring.clear();
         for (int64_t k = 0; k < n; ++k) {
             int64_t i = 0;
             if (!parseInt(words[1 + k], i) || i < 0 || i >= nv)
                 throw InputError(at() + "face " + std::to_string(f) + ": vertex index '" +
-                                 clip(words[1 + k]) + "' is not in 0 .. " + std::to_string(nv - 1));
+                                 clipWord(words[1 + k]) + "' is not in 0 .. " + std::to_string(nv - 1));
             ring.push_back(i);
         }
         fan(ring, mesh);
@@ -252,7 +238,7 @@ TriangleMesh readStl(const std::string& path, std::string_view data) {
             Vec3 p;
             for (int a = 0; a < 3; ++a)
                 if (!parseNumber(words[1 + a], p[a]))
-                    throw InputError(at() + "'" + clip(words[1 + a]) + "' is not a number");
+                    throw InputError(at() + "'" + clipWord(words[1 + a]) + "' is not a number");
             if (mesh.vertices.size() >= size_t(kMaxIndex)) throw InputError(at() + "too many vertices");
             ring.push_back(int64_t(mesh.vertices.size()));
             mesh.vertices.push_back(p);

@@ -19,6 +19,7 @@
 #include "pcd_reader.h"
 
 #include "cloudsdf/error.h"
+#include "words.h"
 
 #include <algorithm>
 #include <charconv>
@@ -58,20 +59,9 @@ constexpr uint64_t kMaxStep = uint64_t(1) << 20;
 bool isPcdSpace(char c) { return c == ' ' || c == '\t' || c == '\r'; }  // pcl::split's set
 
 void splitPcd(std::string_view line, std::vector<std::string_view>& words) {
-    words.clear();
-    size_t i = 0;
-    while (i < line.size()) {
-        while (i < line.size() && isPcdSpace(line[i])) ++i;
-        const size_t start = i;
-        while (i < line.size() && !isPcdSpace(line[i])) ++i;
-        if (i > start) words.push_back(line.substr(start, i - start));
-    }
+    splitWords(line, words, isPcdSpace);
 }
 
-std::string clip(std::string_view word) {
-    constexpr size_t kMax = 40;
-    return word.size() <= kMax ? std::string(word) : std::string(word.substr(0, kMax)) + "...";
-}
 
 PcdHeader parseHeader(const std::string& path, std::string_view data) {
     const auto malformed = [&](const std::string& why) {
@@ -82,9 +72,9 @@ PcdHeader parseHeader(const std::string& path, std::string_view data) {
         const char* end = word.data() + word.size();
         const auto r = std::from_chars(word.data(), end, v);
         if (r.ec == std::errc::result_out_of_range)
-            throw malformed(std::string(what) + " '" + clip(word) + "' is too large");
+            throw malformed(std::string(what) + " '" + clipWord(word) + "' is too large");
         if (r.ec != std::errc() || r.ptr != end)
-            throw malformed(std::string(what) + " '" + clip(word) + "' is not a whole number >= 0");
+            throw malformed(std::string(what) + " '" + clipWord(word) + "' is not a whole number >= 0");
         return v;
     };
 
@@ -142,12 +132,12 @@ PcdHeader parseHeader(const std::string& path, std::string_view data) {
             if (words[1] == "ascii") h.data = PcdData::Ascii;
             else if (words[1] == "binary") h.data = PcdData::Binary;
             else if (words[1] == "binary_compressed") h.data = PcdData::BinaryCompressed;
-            else throw malformed("unknown DATA type '" + clip(words[1]) + "'");
+            else throw malformed("unknown DATA type '" + clipWord(words[1]) + "'");
             h.bodyOffset = end == data.size() ? data.size() : end + 1;
             break;
         } else {
             if (!seenKeyword) throw InputError(path + ": not a PCD file");
-            throw malformed("unknown header line '" + clip(line) + "'");
+            throw malformed("unknown header line '" + clipWord(line) + "'");
         }
     }
 
@@ -162,18 +152,18 @@ PcdHeader parseHeader(const std::string& path, std::string_view data) {
         PcdField& f = h.fields[i];
         f.size = number(sizes[i], "SIZE");
         if (f.size != 1 && f.size != 2 && f.size != 4 && f.size != 8)
-            throw malformed("SIZE of field '" + clip(f.name) + "' is " + std::to_string(f.size) +
+            throw malformed("SIZE of field '" + clipWord(f.name) + "' is " + std::to_string(f.size) +
                             ", not 1, 2, 4 or 8");
         if (types[i].size() != 1 || std::string_view("IUF").find(types[i][0]) == std::string_view::npos)
-            throw malformed("TYPE of field '" + clip(f.name) + "' is '" + clip(types[i]) +
+            throw malformed("TYPE of field '" + clipWord(f.name) + "' is '" + clipWord(types[i]) +
                             "', not I, U or F");
         f.type = types[i][0];
         if (f.type == 'F' && f.size != 4 && f.size != 8)
-            throw malformed("field '" + clip(f.name) + "' is TYPE F with SIZE " +
+            throw malformed("field '" + clipWord(f.name) + "' is TYPE F with SIZE " +
                             std::to_string(f.size) + " (4 or 8 expected)");
         f.count = counts.empty() ? 1 : number(counts[i], "COUNT");
         if (f.count == 0 || f.count > kMaxStep / f.size)
-            throw malformed("COUNT of field '" + clip(f.name) + "' is " + std::to_string(f.count));
+            throw malformed("COUNT of field '" + clipWord(f.name) + "' is " + std::to_string(f.count));
         f.offset = h.step;
         h.step += f.size * f.count;  // each term <= kMaxStep, n terms: no overflow
         if (h.step > kMaxStep)
@@ -277,9 +267,9 @@ PointCloud readAscii(const std::string& path, std::string_view data, const PcdHe
         for (int a = 0; a < 3; ++a) {
             const std::string_view word = words[axisWord[a]];
             if (!parseNumber(word, p[a]))
-                throw InputError(at() + "'" + clip(word) + "' is not a number");
+                throw InputError(at() + "'" + clipWord(word) + "' is not a number");
             if (!asFieldType(h.fields[axisField[a]], p[a]))
-                throw InputError(at() + "'" + clip(word) + "' does not fit field '" +
+                throw InputError(at() + "'" + clipWord(word) + "' does not fit field '" +
                                  h.fields[axisField[a]].name + "' (TYPE " +
                                  h.fields[axisField[a]].type + ", SIZE " +
                                  std::to_string(h.fields[axisField[a]].size) + ")");
@@ -434,9 +424,9 @@ PointCloud readPcdBytes(const std::string& path, std::string_view data) {
         axisField[a] = fieldIndex(h, a);
         if (axisField[a] < h.fields.size()) continue;
         std::string have;
-        for (const auto& f : h.fields) have += (have.empty() ? "" : " ") + clip(f.name);
+        for (const auto& f : h.fields) have += (have.empty() ? "" : " ") + clipWord(f.name);
         throw InputError(path + ": the PCD file has no '" + std::string(1, "xyz"[a]) +
-                         "' field (it has: " + clip(have) + ")");
+                         "' field (it has: " + clipWord(have) + ")");
     }
 
     PointCloud points = h.data == PcdData::Ascii    ? readAscii(path, data, h, axisField)
