@@ -2,6 +2,7 @@
 
 #include "cloudsdf/error.h"
 #include "cloudsdf/normalize.h"
+#include "lower_hull.h"
 #include "cloudsdf/views.h"
 
 extern "C" {
@@ -12,6 +13,7 @@ extern "C" {
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -110,6 +112,51 @@ QhullResult runQhull(std::vector<double>& pts, bool wantFacets) {
     return result;
 }
 
+// The same hull from the lower hull of the lifted points (lower_hull.h):
+// `pts` flipped relative to C, C itself (the origin) last. Planes from the
+// facets' own vertices, oriented with C inside. Qhull where the lifting does
+// not apply (a point not in front of C) or the insertion met a degeneracy.
+QhullResult liftedHull(std::vector<double>& pts, const Vec3& e0, const Vec3& e1, const Vec3& e2,
+                       bool wantFacets) {
+    const int m = int(pts.size() / 3) - 1;
+    std::vector<std::array<double, 3>> lifted(m);
+    for (int i = 0; i < m; ++i) {
+        const Vec3 y(pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]);
+        const double a = y.dot(e0);
+        if (!(a > 0)) return runQhull(pts, wantFacets);
+        lifted[i] = {y.dot(e1) / a, y.dot(e2) / a, 1.0 / a};
+    }
+    const detail::LowerHull lower = detail::lowerHull(lifted, wantFacets);
+    if (lower.failed) return runQhull(pts, wantFacets);
+    QhullResult result;
+    if (lower.flat) {
+        result.flat = true;
+        return result;
+    }
+    result.vertices = lower.vertices;
+    if (!wantFacets) return result;
+    auto point = [&](int i) { return Vec3(pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]); };
+    auto add = [&](Vec3 n, int a, int b, int c, const Vec3& inside) {
+        n.normalize();
+        double d = -n.dot(point(a));
+        if (n.dot(inside) + d > 0) { n = -n; d = -d; }
+        result.facets.push_back(QhullResult::Facet{{n.x(), n.y(), n.z()}, d, {a, b, c}});
+    };
+    for (const auto& t : lower.triangles) {
+        const Vec3 ya = point(t[0]), yb = point(t[1]), yc = point(t[2]);
+        add((yb - ya).cross(yc - ya), t[0], t[1], t[2], Vec3::Zero());
+    }
+    // facets through C: one per edge of the 2D hull, C on it, the facing
+    // triangle's third vertex inside
+    for (std::size_t e = 0; e < lower.boundary.size(); ++e) {
+        const int a = lower.boundary[e][0], b = lower.boundary[e][1];
+        const auto& t = lower.triangles[lower.boundaryTriangle[e]];
+        const int c = t[0] != a && t[0] != b ? t[0] : t[1] != a && t[1] != b ? t[1] : t[2];
+        add(point(a).cross(point(b)), a, b, m, point(c));
+    }
+    return result;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------
@@ -126,7 +173,8 @@ bool ViewHull::insidePlane(const Plane& p, const Vec3& y) const {
 }
 
 ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
-                   bool keepQueryStructure, bool cull, const std::vector<int>* likelyVertices)
+                   bool keepQueryStructure, bool cull, const std::vector<int>* likelyVertices,
+                   HullAlgorithm algorithm)
     : view_(view), radius_(radius) {
     const int n = int(points.size());
     // View frame: e0 looks from C towards the origin (the cloud's centre).
@@ -186,7 +234,7 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
         for (int i = 0; i < n; ++i)
             if (isRep[i]) { repIndex.push_back(i); reps.push_back(points[i]); }
         if (reps.size() >= 4) {
-            ViewHull coarse(reps, view, radius, true, false);
+            ViewHull coarse(reps, view, radius, true, false, nullptr, algorithm);
             if (!coarse.flat()) {
                 std::vector<int> outside;
                 for (int i = 0; i < n; ++i)
@@ -215,7 +263,9 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
     for (int i : candidates) flipped.insert(flipped.end(), {flippedPoints[i].x(), flippedPoints[i].y(), flippedPoints[i].z()});
     flipped.insert(flipped.end(), {0.0, 0.0, 0.0});
 
-    QhullResult hull = runQhull(flipped, keepQueryStructure);
+    QhullResult hull = algorithm == HullAlgorithm::Lifted
+                             ? liftedHull(flipped, e0_, e1_, e2_, keepQueryStructure)
+                             : runQhull(flipped, keepQueryStructure);
     if (hull.flat) {
         flat_ = true;
         visible_.resize(n);
@@ -459,12 +509,12 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
         double far = 0;
         for (const Vec3& p : points) far = std::max(far, (p - c).norm());
         surfaceR[v] = far * std::pow(10.0, s.gammaSurface);
-        surfaceVisible[v] = ViewHull(points, c, surfaceR[v], false).visibleIndices();
+        surfaceVisible[v] = ViewHull(points, c, surfaceR[v], false, true, nullptr, s.hull).visibleIndices();
         // The sign hull must contain every later query in its flip sphere.
         signR[v] = (c.norm() + queryRadius_) * std::pow(10.0, s.gammaSign);
         const bool nested = s.gammaSign <= s.gammaSurface;
         signHulls[v] = std::make_unique<ViewHull>(points, c, signR[v], true, true,
-                                                  nested ? &surfaceVisible[v] : nullptr);
+                                                  nested ? &surfaceVisible[v] : nullptr, s.hull);
         visibleSum += signHulls[v]->visibleIndices().size();
         if (double(held += signHulls[v]->memoryBytes()) > budget) overBudget = true;
         ++finished;

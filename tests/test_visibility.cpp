@@ -5,6 +5,8 @@
 #include <cloudsdf/views.h>
 #include <cloudsdf/visibility.h>
 
+#include <Eigen/Geometry>
+
 #include <cmath>
 #include <random>
 
@@ -112,6 +114,62 @@ TEST(ViewHull, LikelyVerticesChangeNothing) {
         }
     }
     EXPECT_GT(reused, 0);  // the one-Qhull path must be taken too
+}
+
+// The lifted lower hull (the default) against Qhull, the reference: the
+// same visible points, the same facet count and the same answer to every
+// query, on uniformly random clouds with and without noise, a noise-free
+// sheet (every point a vertex), exact duplicates, a grid (exactly collinear
+// points: the fallback to Qhull) and a handful of points.
+TEST(ViewHull, LiftedHullIsQhullsHull) {
+    std::mt19937 rng(21);
+    std::normal_distribution<double> gauss(0, 1);
+    std::uniform_real_distribution<double> unit(-1, 1);
+    auto sphere = [&](int n, double noise) {
+        PointCloud pts;
+        while (int(pts.size()) < n) {
+            const Vec3 d(gauss(rng), gauss(rng), gauss(rng));
+            pts.push_back(0.9 * d.normalized() + noise * Vec3(gauss(rng), gauss(rng), gauss(rng)));
+        }
+        return pts;
+    };
+    PointCloud disk;
+    while (disk.size() < 8000) {
+        const Vec3 p(unit(rng), unit(rng), 0);
+        if (p.norm() < 0.9) disk.push_back(Eigen::AngleAxisd(0.4, Vec3(1, 2, 0).normalized()) * p);
+    }
+    PointCloud twice = sphere(3000, 0);
+    twice.insert(twice.end(), twice.begin(), twice.end());
+    PointCloud grid;
+    for (int i = 0; i < 30; ++i)
+        for (int j = 0; j < 30; ++j) grid.emplace_back(i / 29.0 - 0.5, j / 29.0 - 0.5, 0.1 * ((i + j) % 2));
+    const PointCloud clouds[] = {sphere(20000, 0), sphere(20000, 0.01), torusCloud(20000, 0.6, 0.25), disk,
+                                 twice, grid, sphere(6, 0)};
+    PointCloud queries = randomInBox(20000, 1.2, 5);
+    for (int i = 0; i < 20000; ++i) queries.push_back(0.9 * Vec3(gauss(rng), gauss(rng), gauss(rng)).normalized() +
+                                                      0.02 * Vec3(unit(rng), unit(rng), unit(rng)));
+    int compared = 0, hidden = 0;
+    for (const PointCloud& cloud : clouds) {
+        for (const Vec3& c : fibonacciSphere(5, 2.0)) {
+            for (double gamma : {1.0, 1.5, 3.0}) {
+                const double R = 3.0 * std::pow(10.0, gamma);
+                const ViewHull lifted(cloud, c, R, true, true, nullptr, HullAlgorithm::Lifted);
+                const ViewHull qhull(cloud, c, R, true, true, nullptr, HullAlgorithm::Qhull);
+                ASSERT_EQ(lifted.flat(), qhull.flat());
+                ASSERT_EQ(lifted.visibleIndices(), qhull.visibleIndices())
+                    << cloud.size() << " points, view " << c.transpose() << ", gamma " << gamma;
+                ASSERT_EQ(lifted.facetCount(), qhull.facetCount());
+                for (const Vec3& x : queries) {
+                    const bool seen = lifted.sees(x);
+                    ASSERT_EQ(seen, qhull.sees(x)) << x.transpose();
+                    hidden += !seen;
+                }
+                ++compared;
+            }
+        }
+    }
+    EXPECT_EQ(compared, 7 * 5 * 3);
+    EXPECT_GT(hidden, 100000);  // both answers are compared
 }
 
 TEST(ViewHull, SeesTheNearHemisphereOfASphere) {

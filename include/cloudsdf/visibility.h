@@ -20,6 +20,18 @@
 
 namespace cloudsdf {
 
+/// How a view's convex hull is computed. Both give the same hull, up to
+/// points within rounding distance of a facet (docs/performance.md).
+enum class HullAlgorithm {
+    /// The lower hull of the points lifted from C (src/lower_hull.h): exact
+    /// integer predicates, several times faster than Qhull where most
+    /// points are hull vertices (clouds sampled from meshes) {default}
+    Lifted,
+    /// Qhull (Qt Qc), the reference; also the fallback of Lifted on
+    /// degenerate input
+    Qhull,
+};
+
 /// The HPR hull of one view, built once and queried millions of times.
 ///
 /// Query cost: the hull facets that do not touch C are projected
@@ -44,11 +56,13 @@ public:
     ///                against instead of the default subset: the hull is the
     ///                same whatever they are, and when no other point lies
     ///                outside their hull, Qhull runs once, on them only {none}
+    /// @param algorithm  how the hull is computed {Lifted}
     /// @throw ValueError radius not larger than every |p - C|
     /// @throw InputError Qhull failed for a reason other than a flat input
     ViewHull(const PointCloud& points, const Vec3& view, double radius,
              bool keepQueryStructure = true, bool cull = true,
-             const std::vector<int>* likelyVertices = nullptr);
+             const std::vector<int>* likelyVertices = nullptr,
+             HullAlgorithm algorithm = HullAlgorithm::Lifted);
 
     /// Indices into `points` of the points visible from C (hull vertices).
     /// In increasing order.
@@ -116,6 +130,8 @@ struct VisibilitySettings {
     /// memory}. Beyond it the model throws instead of exhausting memory:
     /// on a noise-free sheet every point is a hull vertex from every view.
     double memoryBudget = 0;
+    /// How each view's hull is computed {Lifted}
+    HullAlgorithm hull = HullAlgorithm::Lifted;
 };
 
 /// The k sign hulls of eq. (2) and the surface subset P_s (METHOD.md, 5).
