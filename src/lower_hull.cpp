@@ -22,8 +22,20 @@ constexpr double kFinest = 1.0 / 1125899906842624.0;  // 2^-50
 
 struct IPoint { i64 x, y, z; };
 
+// Each predicate first evaluates its determinant in doubles: the
+// differences of 40-bit integers are exact there, and when the result clears
+// Shewchuk's error bound for that expression (Adaptive Precision Floating-
+// Point Arithmetic, 1997: ccwerrboundA, o3derrboundA) its sign is right.
+// Only near-degenerate cases pay for the 128-bit evaluation.
+constexpr double kOrient2Bound = 3.4e-16, kOrient3Bound = 7.8e-16;
+
 int orient2(const IPoint& a, const IPoint& b, const IPoint& c) {
-    const i128 d = i128(b.x - a.x) * (c.y - a.y) - i128(b.y - a.y) * (c.x - a.x);
+    const i64 bx = b.x - a.x, by = b.y - a.y, cx = c.x - a.x, cy = c.y - a.y;
+    const double l = double(bx) * double(cy), r = double(by) * double(cx);
+    const double det = l - r, bound = kOrient2Bound * (std::abs(l) + std::abs(r));
+    if (det > bound) return 1;
+    if (-det > bound) return -1;
+    const i128 d = i128(bx) * cy - i128(by) * cx;
     return (d > 0) - (d < 0);
 }
 
@@ -33,6 +45,17 @@ int orient3(const IPoint& a, const IPoint& b, const IPoint& c, const IPoint& d) 
     const i64 bx = b.x - a.x, by = b.y - a.y, bz = b.z - a.z;
     const i64 cx = c.x - a.x, cy = c.y - a.y, cz = c.z - a.z;
     const i64 dx = d.x - a.x, dy = d.y - a.y, dz = d.z - a.z;
+    {
+        const double p1 = double(by) * double(cz), p2 = double(bz) * double(cy);
+        const double p3 = double(bz) * double(cx), p4 = double(bx) * double(cz);
+        const double p5 = double(bx) * double(cy), p6 = double(by) * double(cx);
+        const double det = (p1 - p2) * double(dx) + (p3 - p4) * double(dy) + (p5 - p6) * double(dz);
+        const double bound = kOrient3Bound * ((std::abs(p1) + std::abs(p2)) * std::abs(double(dx)) +
+                                              (std::abs(p3) + std::abs(p4)) * std::abs(double(dy)) +
+                                              (std::abs(p5) + std::abs(p6)) * std::abs(double(dz)));
+        if (det > bound) return 1;
+        if (-det > bound) return -1;
+    }
     const i128 m1 = i128(by) * cz - i128(bz) * cy;
     const i128 m2 = i128(bz) * cx - i128(bx) * cz;
     const i128 m3 = i128(bx) * cy - i128(by) * cx;
@@ -66,7 +89,12 @@ struct Tri { int v[3]; int n[3]; };
 
 class Triangulation {
 public:
-    explicit Triangulation(const std::vector<IPoint>& p) : p_(p), state_(p.size(), State::Untouched) {}
+    /// `expected`: points to be inserted (a triangulation of n points
+    /// holds at most 2n triangles, the infinite ones counted)
+    Triangulation(const std::vector<IPoint>& p, std::size_t expected) : p_(p), state_(p.size(), State::Untouched) {
+        t_.reserve(2 * expected + 8);
+        stack_.reserve(64);
+    }
 
     bool start(int a, int b, int c) {
         if (orient2(p_[a], p_[b], p_[c]) < 0) std::swap(b, c);
@@ -375,7 +403,7 @@ LowerHull lowerHull(const std::vector<std::array<double, 3>>& points, bool wantT
         result.flat = true;
         return result;
     }
-    Triangulation tri(q);
+    Triangulation tri(q, reps.size());
     if (!tri.start(reps[0], reps[1], reps[third])) { result.failed = true; return result; }
     for (std::size_t k = 2; k < reps.size() && !tri.failed(); ++k)
         if (int(k) != third) tri.insert(reps[k]);

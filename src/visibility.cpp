@@ -135,6 +135,7 @@ QhullResult liftedHull(std::vector<double>& pts, const Vec3& e0, const Vec3& e1,
     }
     result.vertices = lower.vertices;
     if (!wantFacets) return result;
+    result.facets.reserve(lower.triangles.size() + lower.boundary.size());
     auto point = [&](int i) { return Vec3(pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]); };
     auto add = [&](Vec3 n, int a, int b, int c, const Vec3& inside) {
         n.normalize();
@@ -279,6 +280,10 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
     // Planes of every facet; the far ones (not touching C) get projected.
     planes_.reserve(hull.facets.size());
     std::vector<Triangle2> tris;
+    tris.reserve(hull.facets.size());
+    far_.reserve(hull.facets.size());
+    std::vector<std::pair<double, double>> farVertices;  // projected, each once
+    std::vector<char> isFarVertex(m, 0);
     double uMin = 1e300, uMax = -1e300, vMin = 1e300, vMax = -1e300;
     for (const auto& f : hull.facets) {
         planes_.push_back(Plane{{f.n[0], f.n[1], f.n[2]}, f.d});
@@ -290,6 +295,10 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
             const double a = yv.dot(e0_);
             t.u[k] = yv.dot(e1_) / a;
             t.v[k] = yv.dot(e2_) / a;
+            if (!isFarVertex[f.v[k]]) {
+                isFarVertex[f.v[k]] = 1;
+                farVertices.emplace_back(t.u[k], t.v[k]);
+            }
             uMin = std::min(uMin, t.u[k]); uMax = std::max(uMax, t.u[k]);
             vMin = std::min(vMin, t.v[k]); vMax = std::max(vMax, t.v[k]);
         }
@@ -345,7 +354,7 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
         for (int j = j0; j <= j1; ++j)
             for (int i = i0; i <= i1; ++i) cellFacets_[fill[std::size_t(j) * gridN_ + i]++] = std::uint32_t(f);
     }
-    buildInnerRadii(tris, extent);
+    buildInnerRadii(farVertices, extent);
 }
 
 // Fast rejection for sees(). The projected far facets tile a convex polygon
@@ -358,15 +367,11 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
 // inside, whichever facet the full test would pick. Deep hidden points (the
 // inside of a solid, tested against every view) are decided by this one
 // comparison.
-void ViewHull::buildInnerRadii(const std::vector<Triangle2>& tris, double extent) {
+void ViewHull::buildInnerRadii(std::vector<std::pair<double, double>>& p, double extent) {
     cellInner2_.assign(std::size_t(gridN_) * gridN_, -1.0);
     // The polygon: the 2D convex hull of the projected far vertices
     // (Andrew's monotone chain), counter-clockwise.
     using P2 = std::pair<double, double>;
-    std::vector<P2> p;
-    p.reserve(3 * tris.size());
-    for (const Triangle2& t : tris)
-        for (int k = 0; k < 3; ++k) p.emplace_back(t.u[k], t.v[k]);
     std::sort(p.begin(), p.end());
     p.erase(std::unique(p.begin(), p.end()), p.end());
     if (p.size() < 3) return;
@@ -454,6 +459,33 @@ bool ViewHull::seesFlipped(const Vec3& y) const {
             return !insidePlane(f.plane, y);
     }
     return true;  // the ray from C misses every far facet: outside the cone
+}
+
+bool ViewHull::hidesBox(const Vec3& lo, const Vec3& hi) const {
+    if (flat_ || gridN_ == 0) return false;
+    // The gnomonic projection maps the box (convex) into the convex hull of
+    // its projected corners, so their bounding rectangle holds every query's
+    // cell; one cell of margin covers rounding in sees()'s own projection.
+    double uLo = 1e300, uHi = -1e300, vLo = 1e300, vHi = -1e300;
+    for (int k = 0; k < 8; ++k) {
+        const Vec3 q = Vec3(k & 1 ? hi.x() : lo.x(), k & 2 ? hi.y() : lo.y(), k & 4 ? hi.z() : lo.z()) - view_;
+        const double a = q.dot(e0_);
+        if (!(a > 0)) return false;
+        const double u = q.dot(e1_) / a, v = q.dot(e2_) / a;
+        uLo = std::min(uLo, u); uHi = std::max(uHi, u);
+        vLo = std::min(vLo, v); vHi = std::max(vHi, v);
+    }
+    const double i0 = std::floor((uLo - u0_) * cellInv_) - 1, i1 = std::floor((uHi - u0_) * cellInv_) + 1;
+    const double j0 = std::floor((vLo - v0_) * cellInv_) - 1, j1 = std::floor((vHi - v0_) * cellInv_) + 1;
+    if (i0 < 0 || j0 < 0 || i1 >= gridN_ || j1 >= gridN_) return false;
+    // the flipped radius 2R - |x - C| is largest at the box's point nearest C
+    const Vec3 nearest = view_.cwiseMax(lo).cwiseMin(hi);
+    const double yMax = 2.0 * radius_ - (nearest - view_).norm();
+    const double yMax2 = yMax * yMax * (1.0 + 1e-12);
+    for (int j = int(j0); j <= int(j1); ++j)
+        for (int i = int(i0); i <= int(i1); ++i)
+            if (!(yMax2 < cellInner2_[std::size_t(j) * gridN_ + i])) return false;
+    return true;
 }
 
 std::size_t ViewHull::memoryBytes() const {
@@ -549,6 +581,25 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
         for (int i : vis) inSurface[i] = 1;
     for (std::size_t i = 0; i < points.size(); ++i)
         if (inSurface[i]) surface_.push_back(int(i));
+}
+
+void VisibilityModel::viewsThatMaySee(const Vec3& lo, const Vec3& hi, std::vector<int>& views) const {
+    views.clear();
+    for (int v = 0; v < int(hulls_.size()); ++v)
+        if (!hulls_[v].hidesBox(lo, hi)) views.push_back(v);
+}
+
+int VisibilityModel::sign(const Vec3& x, const std::vector<int>& views, int* hint) const {
+    const int k = int(views.size());
+    const int first = *hint >= 0 && *hint < k ? *hint : 0;
+    for (int step = 0; step < k; ++step) {
+        const int v = (first + step) % k;
+        if (hulls_[views[v]].sees(x)) {
+            *hint = v;
+            return 1;
+        }
+    }
+    return -1;
 }
 
 int VisibilityModel::sign(const Vec3& x, int* hint) const {

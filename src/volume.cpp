@@ -12,6 +12,7 @@
 #include <openvdb/tools/SignedFloodFill.h>
 #include <openvdb/tree/LeafManager.h>
 
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include <atomic>
@@ -88,6 +89,7 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     std::atomic<bool> stop{false};
     const double leafHalfDiagonal = 3.5 * std::sqrt(3.0) * voxel;
     const float fBand = float(band);
+    tbb::enumerable_thread_specific<std::vector<int>> leafViews;
     if (interrupter) interrupter->start("Signed distance per voxel");
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leafCount, 4), [&](const auto& range) {
         if (stop) return;
@@ -102,6 +104,10 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
             const double centreNearest = sdf.pointDistance(centre);
             if (centreNearest - leafHalfDiagonal - sdf.distanceSlack() > reach) continue;
             int hint = 0;
+            // The views that may see some voxel of this leaf, found at its
+            // first sign query: the others hide all of it (the same answers).
+            std::vector<int>& views = leafViews.local();
+            bool viewsKnown = false;
             // Bounds on the distance to the nearest surface point, carried
             // from voxel to voxel by the triangle inequality: voxels that
             // are surely beyond reach are skipped, the rest search within
@@ -126,7 +132,14 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
                     v.setValueOff();
                     continue;
                 }
-                const double f = sdf.sign(x, &hint) * d - eps;
+                if (!viewsKnown) {
+                    const openvdb::Vec3d a = transform->indexToWorld(leaf.origin());
+                    const openvdb::Vec3d b = transform->indexToWorld(leaf.origin() + Coord(7));
+                    const Vec3 pad = Vec3::Constant(1e-9);
+                    sdf.visibility().viewsThatMaySee(Vec3(a.x(), a.y(), a.z()) - pad, Vec3(b.x(), b.y(), b.z()) + pad, views);
+                    viewsKnown = true;
+                }
+                const double f = sdf.visibility().sign(x, views, &hint) * d - eps;
                 if (std::abs(f) >= band) {
                     v.setValue(f > 0 ? fBand : -fBand);
                     v.setValueOff();

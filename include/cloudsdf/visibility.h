@@ -16,6 +16,7 @@
 #include <openvdb/util/NullInterrupter.h>
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace cloudsdf {
@@ -75,6 +76,12 @@ public:
     /// The same answer from every facet plane, for tests: O(F).
     bool seesBruteForce(const Vec3& x) const;
 
+    /// True only when sees(x) is false for every x in the box [lo, hi]
+    /// (false: no claim). A certificate from the cells the box projects
+    /// into, decided by the same comparison as sees()'s deep-inside test, so
+    /// skipping this view for the box never changes an answer.
+    bool hidesBox(const Vec3& lo, const Vec3& hi) const;
+
     const Vec3& view() const { return view_; }
     double radius() const { return radius_; }
     /// True when the flipped points and C were coplanar: the hull has no
@@ -96,7 +103,8 @@ private:
 
     Vec3 flip(const Vec3& x) const;                   // relative to C
     bool seesFlipped(const Vec3& y) const;            // y = flip(x)
-    void buildInnerRadii(const std::vector<Triangle2>& tris, double extent);
+    /// `farVertices`: the far facets' vertices, projected (sorted in place)
+    void buildInnerRadii(std::vector<std::pair<double, double>>& farVertices, double extent);
     bool insidePlane(const Plane& p, const Vec3& y) const;
 
     Vec3 view_;
@@ -148,6 +156,13 @@ public:
     /// the view to try first; pass the last answer's view for coherent
     /// queries (it changes speed, never the answer). Thread-safe.
     int sign(const Vec3& x, int* hint = nullptr) const;
+
+    /// The views that may see some point of the box [lo, hi]: every other
+    /// view hides all of it (ViewHull::hidesBox). In view order.
+    void viewsThatMaySee(const Vec3& lo, const Vec3& hi, std::vector<int>& views) const;
+    /// sign(x) asked of `views` only: the same answer for x in a box whose
+    /// viewsThatMaySee() they are. `hint` indexes `views`.
+    int sign(const Vec3& x, const std::vector<int>& views, int* hint) const;
 
     /// P_s: union of the points visible from some view at the surface radius,
     /// as indices into the constructor's points, increasing.
