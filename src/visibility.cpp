@@ -261,8 +261,9 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
     const int m = int(candidates.size());
     std::vector<double> flipped;
     flipped.reserve(3 * (m + 1));
-    for (int i : candidates) flipped.insert(flipped.end(), {flippedPoints[i].x(), flippedPoints[i].y(), flippedPoints[i].z()});
-    flipped.insert(flipped.end(), {0.0, 0.0, 0.0});
+    for (int i : candidates)
+        for (int k = 0; k < 3; ++k) flipped.push_back(flippedPoints[i][k]);
+    flipped.resize(flipped.size() + 3, 0.0);  // C
 
     QhullResult hull = algorithm == HullAlgorithm::Lifted
                              ? liftedHull(flipped, e0_, e1_, e2_, keepQueryStructure)
@@ -405,6 +406,13 @@ void ViewHull::buildInnerRadii(std::vector<std::pair<double, double>>& p, double
             hi[j] = std::max(hi[j], u);
         }
     }
+    // each far facet's normal in the view frame, once (a facet is listed
+    // by several cells)
+    std::vector<std::array<double, 3>> inFrame(far_.size());
+    for (std::size_t f = 0; f < far_.size(); ++f) {
+        const Vec3 n(far_[f].plane.n[0], far_[f].plane.n[1], far_[f].plane.n[2]);
+        inFrame[f] = {n.dot(e0_), n.dot(e1_), n.dot(e2_)};
+    }
     for (int j = 0; j < gridN_; ++j) {
         // a convex polygon's width is concave in v: the row's extremes bound it
         const double rowLo = std::max(lo[j], lo[j + 1]) + margin;
@@ -422,8 +430,7 @@ void ViewHull::buildInnerRadii(std::vector<std::pair<double, double>>& p, double
             double inner = 1e300;
             for (std::uint32_t k = cellStart_[c]; k < cellStart_[c + 1]; ++k) {
                 const Plane& pl = far_[cellFacets_[k]].plane;
-                const Vec3 n(pl.n[0], pl.n[1], pl.n[2]);
-                const double n0 = n.dot(e0_), n1 = n.dot(e1_), n2 = n.dot(e2_);
+                const auto& [n0, n1, n2] = inFrame[cellFacets_[k]];
                 const double nw = std::max({n0 + ua * n1 + va * n2, n0 + ub * n1 + va * n2,
                                             n0 + ua * n1 + vb * n2, n0 + ub * n1 + vb * n2});
                 if (nw > 0) inner = std::min(inner, -pl.d * wMin / nw);

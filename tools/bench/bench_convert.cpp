@@ -7,9 +7,18 @@
 //
 //     build/cloudsdf-bench [--cloud ../shared/data/corn50/10.ply]
 //                          [--resolutions 128,256,512] [--repeat 3]
+//
+// Clouds sampled from meshes (noise-free, as DeepSDF users make them): each
+// --mesh is sampled uniformly on its triangles (--mesh-points, --seed) and
+// converted like a cloud; --scaling prints one row per point count and
+// resolution (sampled from --scaling-mesh) to show how time grows.
+//
+//     build/cloudsdf-bench --mesh ../shared/data/meshes/fandisk.obj --mesh ../shared/data/meshes/spot.obj
+//     build/cloudsdf-bench --scaling --scaling-points 10000,100000,1000000 --resolutions 128,256,512
 #include <cloudsdf/io.h>
 #include <cloudsdf/measure.h>
 #include <cloudsdf/mesh.h>
+#include <cloudsdf/mesh_sdf.h>
 #include <cloudsdf/sample.h>
 #include <cloudsdf/volume.h>
 
@@ -270,6 +279,53 @@ int benchDownstream(const std::string& cloudPath, int repeat, const VisibilitySe
     return status;
 }
 
+/// `count` points uniformly random on the mesh's triangles (seeded), as a
+/// binary PLY at `path`.
+void sampleMeshTo(const std::string& meshPath, std::size_t count, std::uint64_t seed, const std::string& path) {
+    writeCloudPly(path, sampleSurfacePoints(readMesh(meshPath), count, seed));
+}
+
+/// One table row per resolution: convert `cloudPath` `repeat` times, each in
+/// a child, and print the median run. False when a run failed.
+bool convertRows(const std::string& label, const std::string& cloudPath, const std::vector<int>& resolutions,
+                 int repeat, const VisibilitySettings& visibility, SignMode sign) {
+    for (int res : resolutions) {
+        std::vector<Row> rows;
+        double peakMiB = 0;
+        const std::string out = "/tmp/cloudsdf-bench-" + std::to_string(getpid()) + ".vdb";
+        const std::function<Row()> convert = [&] { return runOnce(cloudPath, res, out, visibility, sign); };
+        for (int k = 0; k < repeat; ++k) {
+            Row r;
+            Timed usage;
+            const bool ok = runInChild(convert, r, usage);
+            std::remove(out.c_str());
+            if (!ok) return false;
+            r.cpu = usage.cpu;
+            rows.push_back(r);
+            peakMiB = std::max(peakMiB, usage.peakMiB);
+        }
+        std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.total < b.total; });
+        const Row& m = rows[rows.size() / 2];
+        std::printf("%-14s %6d %7.3f %7.3f %7.3f %7.3f %8.3f %7.3f %7.3f %8.3f %8.3f %11.0f %9.0f %9.0f\n",
+                    label.c_str(), res, m.read, m.filter, m.hpr, m.index, m.voxels, m.sign, m.write, m.total, m.cpu,
+                    m.bandVoxels, m.surface, peakMiB);
+        std::fflush(stdout);
+    }
+    return true;
+}
+
+void printHeader() {
+    std::printf("%-14s %6s %7s %7s %7s %7s %8s %7s %7s %8s %8s %11s %9s %9s\n", "cloud", "res", "read", "filter",
+                "hpr", "index", "voxels", "sign", "write", "wall", "cpu", "band vox", "surface", "peak MiB");
+}
+
+std::string stem(const std::string& path) {
+    const auto slash = path.find_last_of('/');
+    std::string name = slash == std::string::npos ? path : path.substr(slash + 1);
+    const auto dot = name.find_last_of('.');
+    return dot == std::string::npos ? name : name.substr(0, dot);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -286,6 +342,19 @@ int main(int argc, char** argv) {
     std::string sign = signModeName(SdfSettings{}.sign);
     app.add_option("--sign", sign, "vis(x): hpr or solid (the sign column: the solid sign's own phases)")
         ->capture_default_str()->check(CLI::IsMember({"hpr", "solid"}));
+    std::vector<std::string> meshes;
+    std::size_t meshPoints = 100000;
+    std::uint64_t seed = 1;
+    bool scaling = false;
+    std::string scalingMesh = "../shared/data/meshes/spot.obj";
+    std::vector<std::size_t> scalingPoints{10000, 30000, 100000, 300000, 1000000};
+    app.add_option("--mesh", meshes, "also convert clouds sampled uniformly from these meshes (repeatable)");
+    app.add_option("--mesh-points", meshPoints, "points sampled from each --mesh")->capture_default_str();
+    app.add_option("--seed", seed, "seed of the mesh sampling")->capture_default_str();
+    app.add_flag("--scaling", scaling, "the scaling table: --scaling-points x --resolutions, from --scaling-mesh");
+    app.add_option("--scaling-mesh", scalingMesh, "mesh the scaling table samples")->capture_default_str();
+    app.add_option("--scaling-points", scalingPoints, "point counts of the scaling table")
+        ->delimiter(',')->capture_default_str();
     bool skipDownstream = false, areaPhasesOnly = false;
     app.add_flag("--area-phases", areaPhasesOnly, "only convert once at 256^3 and time area phase by phase");
     app.add_flag("--skip-downstream", skipDownstream, "time convert only (no sample / mesh / area table)");
@@ -293,31 +362,33 @@ int main(int argc, char** argv) {
     cloudsdf::cli::prepareHeap();  // as the cloudsdf command does; each timed child inherits it
     if (areaPhasesOnly) return benchDownstream(cloudPath, repeat, visibility, true);
 
+    const SignMode signMode = parseSignMode(sign);
+    const std::string sampled = "/tmp/cloudsdf-bench-sample-" + std::to_string(getpid()) + ".ply";
+    if (scaling) {
+        std::printf("scaling: %s sampled uniformly (seed %llu, noise-free), %d views, sign %s, %u hardware "
+                    "threads, median of %d runs\n", scalingMesh.c_str(), (unsigned long long)seed, visibility.views,
+                    sign.c_str(), std::thread::hardware_concurrency(), repeat);
+        printHeader();
+        for (std::size_t n : scalingPoints) {
+            sampleMeshTo(scalingMesh, n, seed, sampled);
+            const bool ok = convertRows(std::to_string(n), sampled, resolutions, repeat, visibility, signMode);
+            std::remove(sampled.c_str());
+            if (!ok) return 1;
+        }
+        return 0;
+    }
+
     std::printf("cloud %s, %d views, eps 0.02, sign %s, gamma sign %.2f, gamma surface %.2f, %u hardware threads, "
                 "median of %d runs\n", cloudPath.c_str(), visibility.views, sign.c_str(), visibility.gammaSign,
                 visibility.gammaSurface, std::thread::hardware_concurrency(), repeat);
-    std::printf("%6s %7s %7s %7s %7s %8s %7s %7s %8s %8s %11s %9s %9s\n", "res", "read", "filter", "hpr",
-                "index", "voxels", "sign", "write", "wall", "cpu", "band vox", "surface", "peak MiB");
-    for (int res : resolutions) {
-        std::vector<Row> rows;
-        double peakMiB = 0;
-        const std::string out = "/tmp/cloudsdf-bench-" + std::to_string(getpid()) + ".vdb";
-        const std::function<Row()> convert = [&] { return runOnce(cloudPath, res, out, visibility, parseSignMode(sign)); };
-        for (int k = 0; k < repeat; ++k) {
-            Row r;
-            Timed usage;
-            const bool ok = runInChild(convert, r, usage);
-            std::remove(out.c_str());
-            if (!ok) return 1;
-            r.cpu = usage.cpu;
-            rows.push_back(r);
-            peakMiB = std::max(peakMiB, usage.peakMiB);
-        }
-        std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.total < b.total; });
-        const Row& m = rows[rows.size() / 2];
-        std::printf("%6d %7.3f %7.3f %7.3f %7.3f %8.3f %7.3f %7.3f %8.3f %8.3f %11.0f %9.0f %9.0f\n", res, m.read,
-                    m.filter, m.hpr, m.index, m.voxels, m.sign, m.write, m.total, m.cpu, m.bandVoxels, m.surface,
-                    peakMiB);
+    printHeader();
+    if (!convertRows(stem(cloudPath), cloudPath, resolutions, repeat, visibility, signMode)) return 1;
+    for (const std::string& mesh : meshes) {
+        sampleMeshTo(mesh, meshPoints, seed, sampled);
+        const bool ok = convertRows(stem(mesh) + " " + std::to_string(meshPoints / 1000) + "k", sampled,
+                                    resolutions, repeat, visibility, signMode);
+        std::remove(sampled.c_str());
+        if (!ok) return 1;
     }
     std::fflush(stdout);
     return skipDownstream ? 0 : benchDownstream(cloudPath, repeat, visibility, false);
