@@ -1,6 +1,6 @@
 // Stage 1: noise removal with PCL's statistical outlier removal, as in the
-// paper: PCL's class, or its statistic computed with PCL's kd-tree on all
-// cores (the default; the same inliers). PCL works in float; the decision (inlier or not) is taken on the
+// paper: PCL's class, or its statistic computed with nanoflann's kd-tree on
+// all cores (the default; the same inliers). PCL works in float; the decision (inlier or not) is taken on the
 // float copy, but the points returned are the caller's doubles, picked by
 // index, so filtering never costs precision.
 #include "cloudsdf/filter.h"
@@ -9,15 +9,16 @@
 #include "quiet_pcl.h"
 
 #include <pcl/filters/statistical_outlier_removal.h>
-#include <pcl/search/kdtree.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
+#include <nanoflann.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 namespace cloudsdf {
@@ -26,22 +27,36 @@ namespace {
 
 // pcl::StatisticalOutlierRemoval<PointXYZ>::applyFilterIndices (PCL 1.13),
 // statement for statement, with the k-nearest-neighbour searches (all of its
-// cost) spread over TBB threads: the same kd-tree (pcl::search::KdTree,
-// unsorted, as PCL builds it), the same float and double arithmetic in the
+// cost) spread over TBB threads: the same float and double arithmetic in the
 // same order, so the same inliers (tests/test_filter.cpp compares).
+// nanoflann's view of the float copy PCL's class searches.
+struct FloatCloud {
+    const pcl::PointCloud<pcl::PointXYZ>& cloud;
+    std::size_t kdtree_get_point_count() const { return cloud.size(); }
+    float kdtree_get_pt(std::size_t i, std::size_t d) const { return cloud[i].data[d]; }
+    template <class Box> bool kdtree_get_bbox(Box&) const { return false; }
+};
+using FloatTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, FloatCloud>, FloatCloud,
+                                                      3, std::uint32_t>;
+
 pcl::Indices parallelOutlierRemoval(const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud,
                                     const OutlierFilterSettings& settings) {
-    pcl::search::KdTree<pcl::PointXYZ> searcher(false);
-    searcher.setInputCloud(cloud);
+    // The k nearest by nanoflann over the same floats: the same squared
+    // distances, summed from the nearest out as PCL's FLANN search returns
+    // them, 3-4x faster than pcl::search::KdTree (docs/performance.md).
+    const FloatCloud data{*cloud};
+    FloatTree tree(3, data, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+    tree.buildIndex();
     const int n = int(cloud->size());
     const int searcherK = settings.neighbors + 1;  // the query finds itself
     std::vector<float> distances(n);
     std::vector<char> valid(n, 0);
     tbb::parallel_for(tbb::blocked_range<int>(0, n, 512), [&](const tbb::blocked_range<int>& range) {
-        pcl::Indices nnIndices(searcherK);
+        std::vector<std::uint32_t> nnIndices(searcherK);
         std::vector<float> nnDists(searcherK);
         for (int i = range.begin(); i != range.end(); ++i) {
-            if (searcher.nearestKSearch(i, searcherK, nnIndices, nnDists) == 0) {
+            if (tree.knnSearch((*cloud)[i].data, std::size_t(searcherK), nnIndices.data(), nnDists.data()) <
+                std::size_t(searcherK)) {
                 distances[i] = 0.0f;
                 continue;
             }
