@@ -172,6 +172,33 @@ TEST(ViewHull, LiftedHullIsQhullsHull) {
     EXPECT_GT(hidden, 100000);  // both answers are compared
 }
 
+// hidesBox is a certificate: wherever it claims a box, no point of the box
+// is seen; and it does claim the inside of a solid.
+TEST(ViewHull, HidesBoxNeverContradictsSees) {
+    std::mt19937 rng(4);
+    std::normal_distribution<double> gauss(0, 1);
+    std::uniform_real_distribution<double> unit(0, 1);
+    PointCloud cloud;
+    while (cloud.size() < 20000) cloud.push_back(0.9 * Vec3(gauss(rng), gauss(rng), gauss(rng)).normalized());
+    int claimed = 0, boxes = 0;
+    for (const Vec3& c : fibonacciSphere(4, 2.0)) {
+        const ViewHull hull(cloud, c, 10.0 * (c.norm() + 1.75));
+        for (int b = 0; b < 3000; ++b, ++boxes) {
+            const Vec3 lo = Vec3(unit(rng), unit(rng), unit(rng)) * 1.8 - Vec3::Constant(0.9);
+            const Vec3 hi = lo + Vec3::Constant(0.01 + 0.1 * unit(rng));
+            if (!hull.hidesBox(lo, hi)) continue;
+            ++claimed;
+            for (int k = 0; k < 64; ++k) {
+                const Vec3 x = lo + (hi - lo).cwiseProduct(Vec3(unit(rng), unit(rng), unit(rng)));
+                ASSERT_FALSE(hull.sees(x)) << "box " << lo.transpose() << " .. " << hi.transpose();
+            }
+            for (int k = 0; k < 8; ++k)  // and its corners
+                ASSERT_FALSE(hull.sees(Vec3(k & 1 ? hi.x() : lo.x(), k & 2 ? hi.y() : lo.y(), k & 4 ? hi.z() : lo.z())));
+        }
+    }
+    EXPECT_GT(claimed, boxes / 20);  // deep boxes inside the sphere are claimed
+}
+
 TEST(ViewHull, SeesTheNearHemisphereOfASphere) {
     const PointCloud cloud = fibonacciSphere(4000, 1.0);
     const Vec3 c(0, 0, 2);
