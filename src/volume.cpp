@@ -344,35 +344,130 @@ openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double v
     return grid;
 }
 
-PointCloud readPoints(const openvdb::points::PointDataGrid& grid) {
-    PointCloud points;
-    points.reserve(std::size_t(openvdb::points::pointCount(grid.tree())));
-    const auto& xform = grid.transform();
+/// Each point of a point grid as its voxel (cell) and its offset in it, in
+/// the grid's order: what readPoints and the point lists are made of.
+template <class F>
+void forEachPoint(const openvdb::points::PointDataGrid& grid, F&& f) {
     for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
         const auto& array = leaf->constAttributeArray("P");
         openvdb::points::AttributeHandle<openvdb::Vec3f> handle(array);
-        for (auto idx = leaf->beginIndexOn(); idx; ++idx) {
-            const openvdb::Vec3d voxel = idx.getCoord().asVec3d() + openvdb::Vec3d(handle.get(*idx));
-            const openvdb::Vec3d w = xform.indexToWorld(voxel);
-            points.emplace_back(w.x(), w.y(), w.z());
-        }
+        for (auto idx = leaf->beginIndexOn(); idx; ++idx) f(idx.getCoord(), handle.get(*idx));
+    }
+}
+
+/// Point k of a grid with cell transform `xform`: (cell + offset) * h in double.
+Vec3 cellPoint(const openvdb::math::Transform& xform, const Coord& cell, const openvdb::Vec3f& offset) {
+    const openvdb::Vec3d w = xform.indexToWorld(cell.asVec3d() + openvdb::Vec3d(offset));
+    return Vec3(w.x(), w.y(), w.z());
+}
+
+PointCloud readPoints(const openvdb::points::PointDataGrid& grid) {
+    PointCloud points;
+    points.reserve(std::size_t(openvdb::points::pointCount(grid.tree())));
+    forEachPoint(grid, [&](const Coord& c, const openvdb::Vec3f& o) { points.push_back(cellPoint(grid.transform(), c, o)); });
+    return points;
+}
+
+// --- point lists: the points in a Vec3SGrid (volume.h) ------------------------
+
+constexpr const char* kListTag = "cloudsdf_point_list";
+constexpr std::uint64_t kListLeafSlots = 512;
+constexpr std::uint64_t kListLeavesPerAxis = 1024;
+/// At most 2^29 points (two slots each): 1024 x 1024 x 512 leaves.
+constexpr std::uint64_t kMaxListPoints = std::uint64_t(1) << 29;
+
+Coord listLeafOrigin(std::uint64_t leaf) {
+    return Coord(int(8 * (leaf % kListLeavesPerAxis)), int(8 * (leaf / kListLeavesPerAxis % kListLeavesPerAxis)),
+                 int(8 * (leaf / (kListLeavesPerAxis * kListLeavesPerAxis))));
+}
+
+openvdb::Vec3SGrid::Ptr pointList(const PointCloud& points, double voxel, const char* name) {
+    const auto grid = pointGrid(points, voxel, name);
+    auto list = openvdb::Vec3SGrid::create(openvdb::Vec3f(0));
+    list->setName(name);
+    // the slots tile [-1,1]^3 (8192 voxels across): viewers that bound a file
+    // by all its grids (Blender) see the volume's cube
+    auto xform = openvdb::math::Transform::createLinearTransform(2.0 / (8.0 * kListLeavesPerAxis));
+    xform->postTranslate(openvdb::Vec3d(-1.0));
+    list->setTransform(xform);
+    auto& tree = list->tree();
+    std::uint64_t slot = 0;
+    openvdb::Vec3STree::LeafNodeType* leaf = nullptr;
+    auto put = [&](const openvdb::Vec3f& value) {
+        if (slot % kListLeafSlots == 0) leaf = tree.touchLeaf(listLeafOrigin(slot / kListLeafSlots));
+        leaf->setValueOn(openvdb::Index(slot % kListLeafSlots), value);
+        ++slot;
+    };
+    forEachPoint(*grid, [&](const Coord& c, const openvdb::Vec3f& o) {
+        put(openvdb::Vec3f(float(c.x()), float(c.y()), float(c.z())));
+        put(o);
+    });
+    list->insertMeta(kListTag, openvdb::Int32Metadata(1));
+    list->insertMeta("point_count", openvdb::Int64Metadata(openvdb::Int64(slot / 2)));
+    list->insertMeta("cell_size", openvdb::DoubleMetadata(voxel));
+    return list;
+}
+
+/// @throw InputError (the caller names the file)
+PointCloud readPointList(const openvdb::Vec3SGrid& list) {
+    const std::string name = "'" + list.getName() + "'";
+    const auto tag = list.getMetadata<openvdb::Int32Metadata>(kListTag);
+    const auto count = list.getMetadata<openvdb::Int64Metadata>("point_count");
+    const auto cell = list.getMetadata<openvdb::DoubleMetadata>("cell_size");
+    if (!tag || !count || !cell) throw InputError("grid " + name + " is not a cloudsdf point list (no point_count, cell_size)");
+    const openvdb::Int64 n = count->value();
+    const double h = cell->value();
+    if (n < 0 || std::uint64_t(n) > kMaxListPoints)
+        throw InputError("grid " + name + ": point_count " + std::to_string(n) + " out of range");
+    if (!(h > 0 && h < 100)) throw InputError("grid " + name + ": cell_size is not a small positive number");
+    if (list.tree().activeVoxelCount() != 2 * std::uint64_t(n) || list.tree().activeTileCount() != 0)
+        throw InputError("grid " + name + ": holds " + std::to_string(list.tree().activeVoxelCount()) +
+                         " slots for point_count " + std::to_string(n) + " (two each)");
+    const auto xform = openvdb::math::Transform::createLinearTransform(h);  // as pointGrid's
+    const auto acc = list.getConstAccessor();
+    PointCloud points;
+    points.reserve(std::size_t(n));
+    for (std::uint64_t k = 0; k < std::uint64_t(n); ++k) {
+        const std::uint64_t s = 2 * k;
+        const auto* leaf = acc.probeConstLeaf(listLeafOrigin(s / kListLeafSlots));
+        if (!leaf || !leaf->isValueOn(openvdb::Index(s % kListLeafSlots)) ||
+            !leaf->isValueOn(openvdb::Index(s % kListLeafSlots + 1)))
+            throw InputError("grid " + name + ": slot " + std::to_string(s) + " is missing");
+        const openvdb::Vec3f c = leaf->getValue(openvdb::Index(s % kListLeafSlots));
+        const openvdb::Vec3f o = leaf->getValue(openvdb::Index(s % kListLeafSlots + 1));
+        for (int a = 0; a < 3; ++a)
+            if (!(std::abs(c[a]) <= 1e7f && c[a] == std::floor(c[a]) && std::abs(o[a]) <= 1.0f))
+                throw InputError("grid " + name + ": point " + std::to_string(k) + " is malformed");
+        points.push_back(cellPoint(*xform, Coord(int(c[0]), int(c[1]), int(c[2])), o));
     }
     return points;
 }
 
 }  // namespace
 
-void writeVolume(const std::string& path, const SdfVolume& volume) {
+PointCloud storedPoints(const PointCloud& points, double voxelSize) {
+    if (points.empty()) return {};
+    openvdb::initialize();
+    return readPoints(*pointGrid(points, 4 * voxelSize, "points"));
+}
+
+void writeVolume(const std::string& path, const SdfVolume& volume, PointStorage storage) {
     if (!volume.grid) throw ValueError(path + ": no grid to write");
     openvdb::initialize();
     AtomicFile out(path);
     try {
+        // "sdf" first in the file and by name: readers list the grids sorted
+        // by name (OpenVDB's File), Blender shows the first
         openvdb::GridPtrVec grids;
         grids.push_back(volume.grid);
-        if (!volume.surfacePoints.empty())
-            grids.push_back(pointGrid(volume.surfacePoints, 4 * volume.info.voxelSize, "surface_points"));
-        if (!volume.cloudPoints.empty())
-            grids.push_back(pointGrid(volume.cloudPoints, 4 * volume.info.voxelSize, "points"));
+        const double cell = 4 * volume.info.voxelSize;
+        if (storage == PointStorage::Lists) {
+            if (!volume.surfacePoints.empty()) grids.push_back(pointList(volume.surfacePoints, cell, "surface_points"));
+            if (!volume.cloudPoints.empty()) grids.push_back(pointList(volume.cloudPoints, cell, "source_points"));
+        } else {
+            if (!volume.surfacePoints.empty()) grids.push_back(pointGrid(volume.surfacePoints, cell, "surface_points"));
+            if (!volume.cloudPoints.empty()) grids.push_back(pointGrid(volume.cloudPoints, cell, "points"));
+        }
         openvdb::io::File file(out.tempPath());
         file.write(grids);
         file.close();
@@ -451,13 +546,24 @@ SdfVolume readVolume(const std::string& path, bool withPoints) {
             throw InputError(path + ": " + e.what());
         }
         checkActiveRegion(path, *volume.grid, volume.info);
-        if (withPoints && file.hasGrid("surface_points")) {
-            auto pts = openvdb::gridPtrCast<openvdb::points::PointDataGrid>(file.readGrid("surface_points"));
-            if (pts) volume.surfacePoints = readPoints(*pts);
-        }
-        if (withPoints && file.hasGrid("points")) {
-            auto pts = openvdb::gridPtrCast<openvdb::points::PointDataGrid>(file.readGrid("points"));
-            if (pts) volume.cloudPoints = readPoints(*pts);
+        if (withPoints) {
+            // point lists (Vec3SGrid) or, in older files, OpenVDB point grids
+            auto stored = [&](const char* name, PointCloud& into) {
+                if (!file.hasGrid(name)) return;
+                const openvdb::GridBase::Ptr g = file.readGrid(name);
+                if (auto list = openvdb::gridPtrCast<openvdb::Vec3SGrid>(g)) {
+                    try {
+                        into = readPointList(*list);
+                    } catch (const InputError& e) {
+                        throw InputError(path + ": " + e.what());
+                    }
+                } else if (auto pts = openvdb::gridPtrCast<openvdb::points::PointDataGrid>(g)) {
+                    into = readPoints(*pts);
+                }
+            };
+            stored("surface_points", volume.surfacePoints);
+            stored("source_points", volume.cloudPoints);
+            if (volume.cloudPoints.empty()) stored("points", volume.cloudPoints);
         }
         file.close();
     } catch (const Error&) {

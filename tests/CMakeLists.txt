@@ -36,3 +36,25 @@ add_test(NAME slurm.array
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/test_slurm.sh $<TARGET_FILE:cloudsdf_cli>
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/slurm-run)
 set_tests_properties(slurm.array PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 PROCESSORS 2)
+
+# Debian's pyopenvdb reads a default volume whole (readAll), "sdf" first
+# (docs/volume-format.md); skipped without python3-openvdb.
+add_test(NAME pyopenvdb.read_all
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/python/vdb_readall.sh $<TARGET_FILE:cloudsdf_cli>
+                 ${SYSTEM_PYTHON} ${CMAKE_CURRENT_BINARY_DIR}/vdb-readall)
+set_tests_properties(pyopenvdb.read_all PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# Blender imports a default volume with "sdf" the grid shown (skipped without
+# blender; CI does not install it: docs/volume-format.md records a run).
+find_program(BLENDER_PROGRAM blender)
+set(CLOUDSDF_BLENDER "")
+if(BLENDER_PROGRAM)
+  set(CLOUDSDF_BLENDER ${BLENDER_PROGRAM})
+endif()
+add_test(NAME blender.import
+         COMMAND bash -c "[ -n \"$1\" ] || { echo 'blender missing: skipped'; exit 77; }; d=$3; rm -rf $d && mkdir -p $d && \
+$2 synth sphere -q --density 1000 -o $d/s.ply && $2 convert $d/s.ply -q --resolution 48 -o $d/s.vdb && \
+$1 -b --factory-startup --python-exit-code 1 --python $4 -- $d/s.vdb"
+                 _ "${CLOUDSDF_BLENDER}" $<TARGET_FILE:cloudsdf_cli> ${CMAKE_CURRENT_BINARY_DIR}/blender-run
+                 ${CMAKE_CURRENT_SOURCE_DIR}/python/blender_import.py)
+set_tests_properties(blender.import PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

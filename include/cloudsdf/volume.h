@@ -80,17 +80,45 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
 SdfVolume convertCloud(const PointCloud& raw, const ConvertSettings& settings,
                        openvdb::util::NullInterrupter* interrupter = nullptr);
 
-/// Write the "sdf" grid with its metadata, P_s as a point grid
-/// "surface_points" and the cloud as a point grid "points", atomically. Bytes are identical for identical volumes
-/// (the header's file UUID is derived from the contents).
-/// @throw IoError
-void writeVolume(const std::string& path, const SdfVolume& volume);
+/// How writeVolume stores the points (SdfVolume::surfacePoints, cloudPoints).
+enum class PointStorage {
+    /// Vec3SGrids "surface_points" and "source_points" (point lists, below):
+    /// every grid of the file is one Debian's pyopenvdb, Blender and the
+    /// OpenVDB tools read {default}.
+    Lists,
+    /// OpenVDB point grids "surface_points" and "points" (PointDataGrid), as
+    /// versions up to 0.1.0 wrote them: OpenVDB's point tools and Houdini read
+    /// them as points, pyopenvdb's readAll() refuses the whole file.
+    PointDataGrids,
+};
 
-/// Read a volume written by writeVolume; `withPoints`: also its stored
-/// points, the cloud (SdfVolume::cloudPoints, which the leaf area counts) and
-/// the surface points (which info reports); the other stages need neither.
+/// Write the "sdf" grid with its metadata and the points (PointStorage),
+/// atomically. "sdf" is the first grid in the file and by name (readers list
+/// grids sorted by name; Blender shows the first). Bytes are identical for
+/// identical volumes (the header's file UUID is derived from the contents).
+///
+/// A point list (docs/volume-format.md) is a Vec3SGrid with metadata
+/// cloudsdf_point_list = 1, point_count = N and cell_size = h (4 voxels):
+/// slot 2k holds point k's cell (integers), slot 2k+1 its offset in the cell
+/// (float), and the point is (cell + offset) * h, computed in double: the
+/// exact numbers OpenVDB's point grid of the same points gives back, in its
+/// order, so every result (area's above all) is the same in both storages.
+/// Slot s is voxel (8 * (L % 1024) + (s % 512) / 64, 8 * (L / 1024 % 1024) +
+/// (s / 8) % 8, 8 * (L / 1048576) + s % 8) with L = s / 512.
+/// @throw IoError
+void writeVolume(const std::string& path, const SdfVolume& volume,
+                 PointStorage storage = PointStorage::Lists);
+
+/// `points` as writeVolume stores them and readVolume returns them (their
+/// order and rounding); the cell is 4 * voxelSize.
+PointCloud storedPoints(const PointCloud& points, double voxelSize);
+
+/// Read a volume written by writeVolume, in either storage; `withPoints`:
+/// also its stored points, the cloud (SdfVolume::cloudPoints, which the
+/// leaf area counts) and the surface points (which info reports); the other
+/// stages need neither.
 /// @throw IoError unreadable; InputError not a cloudsdf volume (no "sdf"
-///        float grid or missing metadata)
+///        float grid or missing metadata), a malformed point list
 SdfVolume readVolume(const std::string& path, bool withPoints = false);
 
 /// Metadata <-> struct (exposed for tests and `info`).

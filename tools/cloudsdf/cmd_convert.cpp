@@ -19,7 +19,7 @@ namespace {
 struct ConvertOptions {
     std::string input, output;
     ConvertSettings settings;
-    bool noFilter = false, noNormalize = false, quiet = false;
+    bool noFilter = false, noNormalize = false, quiet = false, pointDataGrids = false;
     std::string distance = "plane";
     std::string sign = "solid";
     int threads = 0;
@@ -58,7 +58,7 @@ int runConvert(const ConvertOptions& o) {
                   std::to_string(volume.info.activeVoxels) + " band voxels");
 
     progress.phase("Writing " + o.output);
-    writeVolume(o.output, volume);
+    writeVolume(o.output, volume, o.pointDataGrids ? PointStorage::PointDataGrids : PointStorage::Lists);
     progress.done();
     return 0;
 }
@@ -99,6 +99,10 @@ std::function<int()> setupConvert(CLI::App& app) {
     app.add_flag("--no-filter", o->noFilter, "skip statistical outlier removal");
     app.add_flag("--no-normalize", o->noNormalize,
                  "take coordinates as already normalized (inside the unit sphere)");
+    app.add_flag("--point-data-grids", o->pointDataGrids,
+                 "store the points as OpenVDB point grids (as 0.1.0 did: for OpenVDB's point tools "
+                 "and Houdini; pyopenvdb's readAll() then refuses the file) instead of Vec3S point "
+                 "lists (docs/volume-format.md)");
     app.add_option("--threads", o->threads, "worker threads (0: all cores)")
         ->capture_default_str()->check(CLI::Range(0, 1024));
     app.add_option("--seed", o->seed, "random seed (the conversion itself is deterministic)")

@@ -1,0 +1,165 @@
+// The .vdb file's grids (docs/volume-format.md): "sdf" first, the points as
+// Vec3S point lists by default, OpenVDB point grids on request and in files
+// of 0.1.0, and the same points -- so the same areas -- from every storage.
+#include "support.h"
+
+#include <cloudsdf/error.h>
+#include <cloudsdf/io.h>
+#include <cloudsdf/measure.h>
+#include <cloudsdf/synth.h>
+#include <cloudsdf/volume.h>
+
+#include <openvdb/openvdb.h>
+#include <openvdb/points/PointDataGrid.h>
+
+#include <algorithm>
+#include <sstream>
+#include <tuple>
+
+using namespace cloudsdf;
+using namespace cloudsdf::test;
+
+namespace {
+
+// A volume of 0.1.0 (its point grids "surface_points" and "points"), made by
+// that version: `cloudsdf synth plant --leaves 2 --density 4000 -o
+// plant2.ply; cloudsdf convert plant2.ply --resolution 32 --views 12 --band
+// 0.08 -o plant2_0.1.0.vdb`.
+const std::string kLegacy = std::string(CLOUDSDF_TEST_SOURCE_DIR) + "/data/legacy/plant2_0.1.0.vdb";
+
+std::vector<std::pair<std::string, std::string>> gridsInFile(const std::string& path) {
+    openvdb::io::File file(path);
+    file.open(false);
+    std::vector<std::pair<std::string, std::string>> grids;
+    const openvdb::GridPtrVecPtr all = file.readAllGridMetadata();  // (kept: the loop must not outlive it)
+    for (const auto& g : *all) grids.emplace_back(g->getName(), g->type());
+    file.close();
+    return grids;
+}
+
+SdfVolume smallPlant() {
+    PlantSettings plant;
+    plant.leaves = 2;
+    SampleSettings sampling;  // synth.h's
+    sampling.density = 4000;
+    const PointCloud cloud = makePlant(plant)->sample(sampling);
+    ConvertSettings s;
+    s.volume.resolution = 48;
+    s.sdf.visibility.views = 12;
+    return convertCloud(cloud, s);
+}
+
+}  // namespace
+
+TEST(VolumeFile, SdfIsTheFirstGridAndEveryGridIsOnePyopenvdbReads) {
+    openvdb::initialize();
+    ScratchDir dir;
+    const SdfVolume v = smallPlant();
+    writeVolume(dir.file("v.vdb"), v);
+    const auto grids = gridsInFile(dir.file("v.vdb"));  // listed by name, as readers see them
+    ASSERT_EQ(grids.size(), 3u);
+    EXPECT_EQ(grids[0].first, "sdf");
+    EXPECT_EQ(grids[0].second, openvdb::FloatGrid::gridType());
+    for (std::size_t i = 1; i < grids.size(); ++i) {
+        EXPECT_EQ(grids[i].second, openvdb::Vec3SGrid::gridType()) << grids[i].first;
+        EXPECT_LT(grids[0].first, grids[i].first);
+    }
+    EXPECT_EQ(grids[1].first, "source_points");
+    EXPECT_EQ(grids[2].first, "surface_points");
+}
+
+TEST(VolumeFile, PointListsGiveBackExactlyThePointsOfPointGrids) {
+    openvdb::initialize();
+    ScratchDir dir;
+    const SdfVolume v = smallPlant();
+    writeVolume(dir.file("lists.vdb"), v);
+    writeVolume(dir.file("grids.vdb"), v, PointStorage::PointDataGrids);
+    const auto grids = gridsInFile(dir.file("grids.vdb"));
+    ASSERT_EQ(grids.size(), 3u);
+    EXPECT_EQ(grids[0].first, "points");
+    EXPECT_EQ(grids[0].second, openvdb::points::PointDataGrid::gridType());
+    const SdfVolume a = readVolume(dir.file("lists.vdb"), true);
+    const SdfVolume b = readVolume(dir.file("grids.vdb"), true);
+    ASSERT_EQ(a.cloudPoints.size(), v.cloudPoints.size());
+    ASSERT_EQ(a.surfacePoints.size(), v.surfacePoints.size());
+    // bit for bit, in the same order
+    EXPECT_TRUE(a.cloudPoints == b.cloudPoints);
+    EXPECT_TRUE(a.surfacePoints == b.surfacePoints);
+    EXPECT_TRUE(a.cloudPoints == storedPoints(v.cloudPoints, v.info.voxelSize));
+    // and they are the cloud, to the float offsets' rounding
+    double worst = 0;
+    PointCloud sorted = storedPoints(v.cloudPoints, v.info.voxelSize), original = v.cloudPoints;
+    auto byX = [](const Vec3& p, const Vec3& q) { return std::tie(p[0], p[1], p[2]) < std::tie(q[0], q[1], q[2]); };
+    std::sort(sorted.begin(), sorted.end(), byX);
+    std::sort(original.begin(), original.end(), byX);
+    for (std::size_t i = 0; i < sorted.size(); ++i) worst = std::max(worst, (sorted[i] - original[i]).norm());
+    EXPECT_LT(worst, 1e-7);
+    const AreaMeasure ma = measureVolume(a), mb = measureVolume(b);
+    EXPECT_GT(ma.pointsCounted, 0u);
+    EXPECT_EQ(ma.total.leafArea, mb.total.leafArea);
+    EXPECT_EQ(ma.pointsCounted, mb.pointsCounted);
+    // the same bytes for the same volume
+    writeVolume(dir.file("again.vdb"), v);
+    EXPECT_EQ(readText(dir.file("lists.vdb")), readText(dir.file("again.vdb")));
+}
+
+TEST(VolumeFile, AVolumeOfVersion010ReadsAndMeasuresAsBefore) {
+    openvdb::initialize();
+    ScratchDir dir;
+    const SdfVolume old = readVolume(kLegacy, true);
+    EXPECT_EQ(old.cloudPoints.size(), 1703u);  // `info` of 0.1.0 on this file
+    EXPECT_EQ(old.surfacePoints.size(), 1492u);
+    EXPECT_EQ(old.info.version, "0.1.0");
+    writeVolume(dir.file("new.vdb"), old);
+    const SdfVolume now = readVolume(dir.file("new.vdb"), true);
+    EXPECT_TRUE(now.cloudPoints == old.cloudPoints);
+    EXPECT_TRUE(now.surfacePoints == old.surfacePoints);
+    const AreaMeasure a = measureVolume(old), b = measureVolume(now);
+    EXPECT_EQ(a.total.leafArea, b.total.leafArea);
+    // `area --json` of 0.1.0 on this file: leaf_area 0.3026495163321448,
+    // points_counted 1521, total_area 0.5620611375674568 (cloud units)
+    EXPECT_NEAR(a.cloudArea(a.total.leafArea), 0.3026495163321448, 1e-12);
+    EXPECT_EQ(a.pointsCounted, 1521u);
+    EXPECT_NEAR(a.cloudArea(a.total.area), 0.5620611375674568, 1e-12);
+    // the CLI's reports of both files agree except for the file name
+    const RunResult ra = runCli("area --json -q " + kLegacy), rb = runCli("area --json -q " + dir.file("new.vdb"));
+    ASSERT_EQ(ra.exitCode, 0) << ra.err;
+    ASSERT_EQ(rb.exitCode, 0) << rb.err;
+    auto strip = [](std::string s) {  // input and seconds differ
+        std::string out;
+        std::istringstream in(s);
+        for (std::string line; std::getline(in, line);)
+            if (line.find("\"input\"") == std::string::npos && line.find("\"seconds\"") == std::string::npos)
+                out += line + "\n";
+        return out;
+    };
+    EXPECT_EQ(strip(ra.out), strip(rb.out));
+    EXPECT_NE(ra.out.find("\"points_counted\": 1521"), std::string::npos) << ra.out;
+    const RunResult info = runCli("info " + kLegacy);
+    ASSERT_EQ(info.exitCode, 0) << info.err;
+    EXPECT_NE(info.out.find("cloud_points_stored    1703"), std::string::npos) << info.out;
+}
+
+TEST(VolumeFile, AMalformedPointListIsAnInputError) {
+    openvdb::initialize();
+    ScratchDir dir;
+    const SdfVolume v = smallPlant();
+    writeVolume(dir.file("v.vdb"), v);
+    openvdb::io::File in(dir.file("v.vdb"));
+    in.open(false);
+    openvdb::GridPtrVec grids = *in.getGrids();
+    in.close();
+    for (auto& g : grids)
+        if (g->getName() == "source_points") g->insertMeta("point_count", openvdb::Int64Metadata(5));
+    openvdb::io::File out(dir.file("bad.vdb"));
+    out.write(grids);
+    out.close();
+    EXPECT_NO_THROW(readVolume(dir.file("bad.vdb")));  // the points only when asked for
+    try {
+        readVolume(dir.file("bad.vdb"), true);
+        FAIL() << "no error";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("source_points"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("bad.vdb"), std::string::npos) << e.what();
+    }
+}
