@@ -7,9 +7,8 @@
 #include <cloudsdf/error.h>
 #include <cloudsdf/measure.h>
 #include <cloudsdf/mesh.h>
+#include <cloudsdf/report.h>
 #include <cloudsdf/volume.h>
-
-#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cctype>
@@ -34,29 +33,6 @@ bool isVolumePath(const std::string& path) {
     return ext == ".vdb";
 }
 
-template <class T>
-nlohmann::json orNull(bool known, const T& value) {
-    return known ? nlohmann::json(value) : nlohmann::json(nullptr);
-}
-
-nlohmann::json componentJson(const AreaMeasure& m, const PartMeasure& p) {
-    const bool t = m.hasThickness;
-    nlohmann::json c;
-    c["area"] = m.cloudArea(p.area);
-    c["volume"] = m.cloudVolume(p.volume);
-    c["leaf_area"] = orNull(t, m.cloudArea(p.leafArea));
-    c["thick_area"] = orNull(t, m.cloudArea(p.thickArea));
-    c["thick_area_core"] = orNull(t, m.cloudArea(p.thickAreaCore));
-    c["thin_area"] = orNull(t, m.cloudArea(p.thinArea));
-    c["area_normalized"] = orNull(t, p.area);
-    c["volume_normalized"] = orNull(t, p.volume);
-    c["leaf_area_normalized"] = orNull(t, p.leafArea);
-    c["triangles"] = p.triangles;
-    c["bounds_min"] = {p.boundsMin[0], p.boundsMin[1], p.boundsMin[2]};
-    c["bounds_max"] = {p.boundsMax[0], p.boundsMax[1], p.boundsMax[2]};
-    return c;
-}
-
 int runArea(const AreaOptions& o) {
     Progress progress(o.quiet);
     AreaMeasure m;
@@ -79,44 +55,8 @@ int runArea(const AreaOptions& o) {
 
     const bool t = m.hasThickness;
     const PartMeasure& p = m.total;
-    nlohmann::json j;
-    j["input"] = o.input;
-    j["input_type"] = volumeInput ? "volume" : "mesh";
-    j["units"] = volumeInput ? "cloud" : "mesh";
-    j["total_area"] = m.cloudArea(p.area);
-    j["volume"] = m.cloudVolume(p.volume);
-    j["leaf_area"] = orNull(t, m.cloudArea(p.leafArea));
-    j["thick_area"] = orNull(t, m.cloudArea(p.thickArea));
-    j["thick_area_core"] = orNull(t, m.cloudArea(p.thickAreaCore));
-    j["thin_area"] = orNull(t, m.cloudArea(p.thinArea));
-    j["leaf_area_medial"] = orNull(t && m.hasMedial, m.cloudArea(p.leafAreaMedial));
-    j["leaf_area_steiner"] = orNull(t, m.cloudArea(p.leafAreaSteiner));
-    j["leaf_area_points"] = orNull(t && m.leafMethod == LeafAreaMethod::Points, m.cloudArea(p.leafAreaPoints));
-    j["total_area_normalized"] = orNull(t, p.area);
-    j["volume_normalized"] = orNull(t, p.volume);
-    j["leaf_area_normalized"] = orNull(t, p.leafArea);
-    j["thick_area_normalized"] = orNull(t, p.thickArea);
-    j["eps"] = orNull(t, m.eps);
-    j["sheet_spread_normalized"] = orNull(t && m.hasMedial, m.sheetSpread);
-    j["eps_cloud"] = orNull(t, m.cloudLength(m.eps));
-    j["scale"] = m.scale;
-    j["method"] = o.settings.method == MeasureMethod::Mesh ? "mesh" : "levelset";
-    j["leaf_method"] = orNull(t, leafAreaMethodName(m.leafMethod));
-    j["points_counted"] = orNull(t && m.pointsCounted > 0, m.pointsCounted);
-    j["points_interior"] = orNull(t && m.pointsCounted > 0, m.pointsInterior);
-    j["points_density_normalized"] = orNull(t && m.pointsCounted > 0, m.pointDensity);
-    j["points_noise_normalized"] = orNull(t && m.pointsCounted > 0, m.pointNoise);
-    j["leaf_area_sampling_error"] = orNull(t && m.pointsSamplingError() > 0, m.pointsSamplingError());
-    j["thick_depth"] = o.settings.thickDepth;
-    j["triangles"] = p.triangles;
-    j["seconds"] = m.seconds;
-    j["component_count"] = m.components.size();
-    j["components"] = nlohmann::json::array();
-    for (std::size_t i = 0; i < m.components.size() && int(i) < o.maxComponents; ++i)
-        j["components"].push_back(componentJson(m, m.components[i]));
-
-    if (o.json) {
-        std::printf("%s\n", j.dump(2).c_str());
+    if (o.json) {  // the library builds the report (the Python module's Volume.area() too)
+        std::printf("%s\n", areaReportJson(m, o.settings, o.input, volumeInput, o.maxComponents).c_str());
         return 0;
     }
     const char* u = volumeInput ? "cloud units" : "mesh units";
