@@ -60,16 +60,32 @@ target_compile_definitions(cloudsdf_pcl PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(cloudsdf_pcl PRIVATE Eigen3::Eigen)
 
 # --- the library -----------------------------------------------------------
+# Compiled once, position-independent (the Python module links it), into the
+# static libcloudsdf.a that the CLI, benchmarks and tests link, and the shared
+# libcloudsdf.so that `cmake --install` installs as cloudsdf::cloudsdf (its
+# PCL, Qhull, OpenMesh, libzip and libpng stay private to it).
+include(GNUInstallDirs)
 file(GLOB CLOUDSDF_SOURCES CONFIGURE_DEPENDS src/*.cpp)
-add_library(cloudsdf STATIC ${CLOUDSDF_SOURCES} $<TARGET_OBJECTS:cloudsdf_pcl>)
-target_include_directories(cloudsdf PUBLIC include)
-target_compile_definitions(cloudsdf PUBLIC CLOUDSDF_VERSION="${PROJECT_VERSION}"
-                           _USE_MATH_DEFINES)
-target_link_libraries(cloudsdf
-  PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen
-  PRIVATE Qhull::qhull_r OpenMeshCore nlohmann_json::nlohmann_json
-          PkgConfig::LIBZIP PNG::PNG ${PCL_LIBRARIES})
-target_compile_options(cloudsdf PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
+function(cloudsdf_library_usage target)
+  target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_definitions(${target} PUBLIC CLOUDSDF_VERSION="${PROJECT_VERSION}" _USE_MATH_DEFINES)
+  target_link_libraries(${target}
+    PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen
+    PRIVATE Qhull::qhull_r OpenMeshCore nlohmann_json::nlohmann_json
+            PkgConfig::LIBZIP PNG::PNG ${PCL_LIBRARIES})
+endfunction()
+add_library(cloudsdf_objects OBJECT ${CLOUDSDF_SOURCES})
+cloudsdf_library_usage(cloudsdf_objects)
+# (PCL's Qt targets already compiled it with -fPIC: the code is unchanged.)
+set_target_properties(cloudsdf_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_options(cloudsdf_objects PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
+add_library(cloudsdf STATIC $<TARGET_OBJECTS:cloudsdf_objects> $<TARGET_OBJECTS:cloudsdf_pcl>)
+cloudsdf_library_usage(cloudsdf)
+add_library(cloudsdf_shared SHARED $<TARGET_OBJECTS:cloudsdf_objects> $<TARGET_OBJECTS:cloudsdf_pcl>)
+cloudsdf_library_usage(cloudsdf_shared)
+set_target_properties(cloudsdf_shared PROPERTIES OUTPUT_NAME cloudsdf EXPORT_NAME cloudsdf
+                      VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 
 # --- the command-line program: build/cloudsdf -------------------------------
 file(GLOB CLOUDSDF_CLI_SOURCES CONFIGURE_DEPENDS tools/cloudsdf/*.cpp)
@@ -87,6 +103,41 @@ if(CLOUDSDF_BENCH_SOURCES)
                         RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
   target_link_libraries(cloudsdf_bench PRIVATE cloudsdf nlohmann_json::nlohmann_json)
 endif()
+
+# --- install, CMake package, .deb (docs/packaging.md) --------------------------
+include(CMakePackageConfigHelpers)
+install(TARGETS cloudsdf_shared EXPORT cloudsdfTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS cloudsdf_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/cloudsdf DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(CLOUDSDF_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/cloudsdf)
+install(EXPORT cloudsdfTargets NAMESPACE cloudsdf:: DESTINATION ${CLOUDSDF_CMAKE_DIR})
+configure_package_config_file(cmake/cloudsdfConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/cloudsdfConfig.cmake INSTALL_DESTINATION ${CLOUDSDF_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/cloudsdfConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/cloudsdfConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/cloudsdfConfigVersion.cmake
+        DESTINATION ${CLOUDSDF_CMAKE_DIR})
+
+set(CPACK_PACKAGE_NAME cloudsdf)
+set(CPACK_PACKAGE_VENDOR cloudsdf)
+set(CPACK_PACKAGE_CONTACT "cloudsdf maintainers <cloudsdf@example.org>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "signed distance volumes from point clouds (CLI, C++ library, Python module)")
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)  # runtime Depends from the binaries' shared libraries
+# Not shared libraries: numpy for the module; the headers of the public API
+# for the CMake package (cloudsdf::cloudsdf).
+set(CLOUDSDF_DEB_DEPENDS "")
+if(TARGET cloudsdf_python)
+  math(EXPR CLOUDSDF_PYTHON_NEXT_MINOR "${Python_VERSION_MINOR} + 1")
+  set(CLOUDSDF_DEB_DEPENDS "python3 (>= ${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}), python3 (<< ${Python_VERSION_MAJOR}.${CLOUDSDF_PYTHON_NEXT_MINOR}), python3-numpy")
+endif()
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "${CLOUDSDF_DEB_DEPENDS}")
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "libopenvdb-dev, libtbb-dev, libeigen3-dev, python3-openvdb")
+include(CPack)
 
 # --- tests -------------------------------------------------------------------
 include(CTest)

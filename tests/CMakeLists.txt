@@ -58,3 +58,15 @@ $1 -b --factory-startup --python-exit-code 1 --python $4 -- $d/s.vdb"
                  _ "${CLOUDSDF_BLENDER}" $<TARGET_FILE:cloudsdf_cli> ${CMAKE_CURRENT_BINARY_DIR}/blender-run
                  ${CMAKE_CURRENT_SOURCE_DIR}/python/blender_import.py)
 set_tests_properties(blender.import PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# The installed package: cmake --install into a temporary prefix, then a
+# consumer project (tests/consumer) configured, built and run against it.
+add_test(NAME package.consumer
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${CMAKE_BINARY_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/consumer-run ${SYSTEM_PYTHON})
+set_tests_properties(package.consumer PROPERTIES TIMEOUT 900)
+
+# The Debian package: cpack -G DEB, its Depends and files (tests/consumer/deb.sh).
+add_test(NAME package.deb
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/deb.sh ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/deb-run)
+set_tests_properties(package.deb PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
