@@ -104,6 +104,23 @@ if(CLOUDSDF_BENCH_SOURCES)
   target_link_libraries(cloudsdf_bench PRIVATE cloudsdf nlohmann_json::nlohmann_json)
 endif()
 
+# --- the Python module: build/python/cloudsdf*.so (python/, docs/python.md) --
+# For Debian's /usr/bin/python3 (numpy, pyopenvdb), through Debian's pybind11;
+# built when pybind11 is found (not in sanitizer builds: python3 is not).
+if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3)
+endif()
+option(CLOUDSDF_PYTHON "build the Python module (pybind11; skipped when it is not found)" ON)
+if(CLOUDSDF_PYTHON AND NOT CLOUDSDF_SANITIZE AND NOT CLOUDSDF_FUZZ)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 CONFIG QUIET)
+  if(pybind11_FOUND)
+    add_subdirectory(python)
+  else()
+    message(STATUS "pybind11 not found: no Python module (apt-get install pybind11-dev python3-pybind11)")
+  endif()
+endif()
+
 # --- install, CMake package, .deb (docs/packaging.md) --------------------------
 include(CMakePackageConfigHelpers)
 install(TARGETS cloudsdf_shared EXPORT cloudsdfTargets

@@ -185,6 +185,25 @@ double SdfSampler::value(const Vec3& x) const {
     return sampler.wsSample(openvdb::Vec3d(x.x(), x.y(), x.z()));
 }
 
+void trilinearValues(const SdfVolume& volume, const double* xyz, std::size_t count, float* out,
+                     openvdb::util::NullInterrupter* interrupter) {
+    checkVolume(volume);
+    const openvdb::FloatGrid& grid = *volume.grid;
+    constexpr std::size_t kChunk = 16384;
+    std::atomic<bool> cancelled{false};
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, kChunk), [&](const tbb::blocked_range<std::size_t>& r) {
+        if (cancelled || (interrupter && interrupter->wasInterrupted())) {
+            cancelled = true;
+            return;
+        }
+        const openvdb::FloatGrid::ConstAccessor accessor = grid.getConstAccessor();
+        Sampler sampler(accessor, grid.transform());  // as sample() and value()
+        for (std::size_t i = r.begin(); i != r.end(); ++i)
+            out[i] = sampler.wsSample(openvdb::Vec3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]));
+    });
+    if (cancelled) throw Interrupted();
+}
+
 SdfSamples SdfSampler::sample(const SampleSettings& settings, int rotation, int rotations,
                               openvdb::util::NullInterrupter* interrupter) const {
     settings.validate();

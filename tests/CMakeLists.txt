@@ -70,3 +70,15 @@ set_tests_properties(package.consumer PROPERTIES TIMEOUT 900)
 add_test(NAME package.deb
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/deb.sh ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/deb-run)
 set_tests_properties(package.deb PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+
+# The Python module's tests (pytest, tests/python/test_module.py): skipped
+# when the module was not built (no pybind11) or pytest is missing.
+if(TARGET cloudsdf_python)
+  set(CLOUDSDF_PYTHON_MODULE_DIR $<TARGET_FILE_DIR:cloudsdf_python>)
+else()
+  set(CLOUDSDF_PYTHON_MODULE_DIR "")
+endif()
+add_test(NAME python.module
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/python/run_pytest.sh "${SYSTEM_PYTHON}"
+                 "${CLOUDSDF_PYTHON_MODULE_DIR}" $<TARGET_FILE:cloudsdf_cli> ${CMAKE_CURRENT_BINARY_DIR}/pytest-run)
+set_tests_properties(python.module PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)

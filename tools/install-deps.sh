@@ -6,7 +6,8 @@ packages=(build-essential cmake ninja-build pkg-config
           libcli11-dev libzip-dev zlib1g-dev libpng-dev nlohmann-json3-dev libnanoflann-dev
           libgtest-dev libblosc-dev
           clang-14 libfuzzer-14-dev libclang-rt-14-dev
-          python3 python3-numpy python3-openvdb python3-open3d)
+          python3 python3-numpy python3-openvdb python3-open3d
+          python3-dev pybind11-dev python3-pybind11 python3-pytest dpkg-dev)
 [ "${CLOUDSDF_WITH_SLURM:-0}" = 1 ] && packages+=(slurm-wlm munge)  # tests/slurm: a real Slurm
 missing=()
 for p in "${packages[@]}"; do

@@ -40,7 +40,9 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:report_error_type=1:supp
 if [ -z "${SKIP_TESTS:-}" ]; then
   # Pipeline tests that take minutes under ASan (full-size conversions,
   # preprocess runs, timing claims) are left to the normal suite.
-  slow='Corn50|Quickly|SameBytes|PreprocessCli|MeasurePipeline|MeasureDiagnostics|Shared|EndToEnd|Plant|PythonOpenVdb'
+  # The packaging tests install and build against the (instrumented) build, or
+  # load it into an uninstrumented python3 or Blender: not for this build.
+  slow='Corn50|Quickly|SameBytes|PreprocessCli|MeasurePipeline|MeasureDiagnostics|Shared|EndToEnd|Plant|PythonOpenVdb|package\.|pyopenvdb\.|blender\.|python\.module'
   # SANITIZE_TESTS: a ctest -R regex to run fewer (CI: the readers' tests,
   # the ones verified under ASan so far; docs/hardening.md)
   ctest --test-dir "$build" --output-on-failure -j "${JOBS:-2}" --timeout 1200 -E "$slow" \

@@ -115,6 +115,13 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
+/// The volume's trilinear values (OpenVDB's BoxSampler, what sample() and
+/// SdfSampler::value use) at `count` points given as x y z rows of `xyz`
+/// (normalized units), into `out`; in parallel, polling `interrupter`.
+/// @throw InputError no "sdf" grid; Interrupted
+void trilinearValues(const SdfVolume& volume, const double* xyz, std::size_t count, float* out,
+                     openvdb::util::NullInterrupter* interrupter = nullptr);
+
 /// The volume's own settings undone: DeepSDF's NormalizationParameters, so
 /// that normalized = (x + offset) * scale, for copy `rotation` of
 /// `rotations`. Arrays: offset (3,) and scale (1,), float64; a rotated copy
