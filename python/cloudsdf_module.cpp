@@ -12,6 +12,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
 
 #include <cloudsdf/error.h>
 #include <cloudsdf/io.h>
@@ -237,7 +238,8 @@ See docs/python.md.)";
     py::class_<Volume>(m, "Volume", R"(A signed distance volume: the OpenVDB level set `sdf` with its metadata
 and the stored points (what `cloudsdf convert` writes). Make one with
 cloudsdf.convert or cloudsdf.read.)")
-        .def("write", [](Volume& self, const std::string& path, bool pointDataGrids) {
+        .def("write", [](Volume& self, const std::filesystem::path& file, bool pointDataGrids) {
+                const std::string path = file.string();
                 withoutGil([&](openvdb::util::NullInterrupter*) {
                     writeVolume(path, *self.v, pointDataGrids ? PointStorage::PointDataGrids : PointStorage::Lists);
                     return 0;
@@ -381,9 +383,10 @@ needs python3-openvdb.)")
     if (d.sdf.distance != DistanceMode::Plane || d.sdf.sign != SignMode::Solid)
         throw std::logic_error("cloudsdf: the module's distance/sign defaults differ from the library's");
     m.def("convert",
-          [](const std::string& path, int resolution, double eps, int views, const std::string& distance,
+          [](const std::filesystem::path& file, int resolution, double eps, int views, const std::string& distance,
              const std::string& sign, double band, double gammaSign, double gammaSurface, int filterNeighbors,
              double filterStddev, bool filter, bool normalize, int threads, const std::string& source) {
+              const std::string path = file.string();
               const PointCloud cloud =
                   withoutGil([&](openvdb::util::NullInterrupter*) { return readCloud(path); });
               return convertPoints(cloud, resolution, eps, views, distance, sign, band, gammaSign, gammaSurface,
@@ -416,7 +419,8 @@ needs python3-openvdb.)")
           py::arg("filter_stddev") = d.sdf.filterSettings.stddevMultiplier, py::arg("filter") = d.sdf.filter,
           py::arg("normalize") = d.sdf.normalize, py::arg("threads") = 0, py::arg("source") = "", kConvertDoc);
 
-    m.def("read", [](const std::string& path) {
+    m.def("read", [](const std::filesystem::path& file) {
+              const std::string path = file.string();
               auto v = withoutGil([&](openvdb::util::NullInterrupter*) {
                   return std::make_shared<SdfVolume>(readVolume(path, true));
               });
@@ -426,7 +430,8 @@ needs python3-openvdb.)")
           R"(Read a .vdb written by `cloudsdf convert` (or Volume.write), with its
 stored points, either storage. Raises OSError (missing, unreadable) or
 ValueError (not a cloudsdf volume).)");
-    m.def("read_cloud", [](const std::string& path) {
+    m.def("read_cloud", [](const std::filesystem::path& file) {
+              const std::string path = file.string();
               const PointCloud cloud = withoutGil([&](openvdb::util::NullInterrupter*) { return readCloud(path); });
               return cloudArray(cloud);
           },

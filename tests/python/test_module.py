@@ -75,6 +75,16 @@ def test_convert_of_a_path_writes_the_clis_bytes(sphere):
     assert out.read_bytes() == open(sphere["vdb"], "rb").read()
 
 
+def test_paths_may_be_pathlib_paths(sphere, tmp_path):
+    import pathlib
+    v = cloudsdf.read(pathlib.Path(sphere["vdb"]))
+    assert v.path == sphere["vdb"]
+    v.write(tmp_path / "copy.vdb")
+    assert (tmp_path / "copy.vdb").read_bytes() == open(sphere["vdb"], "rb").read()
+    assert cloudsdf.read_cloud(pathlib.Path(sphere["ply"])).shape[1] == 3
+    assert cloudsdf.convert(pathlib.Path(sphere["ply"]), **SETTINGS).active_voxels == v.active_voxels
+
+
 def test_convert_of_an_array_equals_the_cli():
     pts = fibonacci_sphere(3000, 0.5)
     a = cloudsdf.convert(pts, **SETTINGS)
