@@ -270,3 +270,29 @@ def test_the_gil_is_released_while_working(sphere):
     print(f"query of 3e6 points: {elapsed:.3f} s, {during} ticks meanwhile")
     if elapsed > 0.05:
         assert during >= 3
+
+
+def test_the_docs_training_loop_runs(tmp_path):
+    """docs/python.md's DeepSDF-style loop, on two small synthetic shapes
+    (resolution 64, one epoch of the torch part where torch is installed)."""
+    import re
+    doc = open(os.path.join(os.path.dirname(__file__), "..", "..", "docs", "python.md")).read()
+    blocks = re.findall(r"```python\n(.*?)```", doc, re.S)
+    assert len(blocks) == 2
+    (tmp_path / "scans").mkdir()
+    cli("synth", "sphere", "-q", "--density", "1000", "-o", tmp_path / "scans" / "a.ply")
+    cli("synth", "torus", "-q", "--density", "1000", "-o", tmp_path / "scans" / "b.ply")
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        g = {}
+        exec(compile(blocks[0].replace("resolution=256", "resolution=64"), "python.md numpy", "exec"), g)
+        assert len(g["volumes"]) == 2 and (tmp_path / "scans" / "b.vdb").exists()
+        try:
+            import torch  # noqa: F401
+        except ImportError:
+            return
+        exec(compile(blocks[1].replace("range(100)", "range(1)"), "python.md torch", "exec"), g)
+        assert float(g["loss"]) < 1.0
+    finally:
+        os.chdir(cwd)
