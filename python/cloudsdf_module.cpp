@@ -202,6 +202,20 @@ Returns a Volume equal to what `read` gives for the file `write` makes.
 Raises ValueError (bad settings, empty cloud, NaN, wrong shape), OSError
 (unreadable file), KeyboardInterrupt (Ctrl-C).)";
 
+// Both overloads of convert (a path, an array) under one argument list:
+// the names, and defaults from the library's own settings.
+template <class F>
+void defConvert(py::module_& m, F&& f) {
+    const ConvertSettings d;
+    m.def("convert", std::forward<F>(f), py::arg("points"), py::arg("resolution") = d.volume.resolution,
+          py::arg("eps") = d.sdf.eps, py::arg("views") = d.sdf.visibility.views, py::arg("distance") = "plane", py::arg("sign") = "solid",
+          py::arg("band") = d.volume.band, py::arg("gamma_sign") = d.sdf.visibility.gammaSign,
+          py::arg("gamma_surface") = d.sdf.visibility.gammaSurface,
+          py::arg("filter_neighbors") = d.sdf.filterSettings.neighbors,
+          py::arg("filter_stddev") = d.sdf.filterSettings.stddevMultiplier, py::arg("filter") = d.sdf.filter,
+          py::arg("normalize") = d.sdf.normalize, py::arg("threads") = 0, py::arg("source") = "", kConvertDoc);
+}
+
 }  // namespace
 
 PYBIND11_MODULE(cloudsdf, m) {
@@ -382,8 +396,7 @@ needs python3-openvdb.)")
     const ConvertSettings d;
     if (d.sdf.distance != DistanceMode::Plane || d.sdf.sign != SignMode::Solid)
         throw std::logic_error("cloudsdf: the module's distance/sign defaults differ from the library's");
-    m.def("convert",
-          [](const std::filesystem::path& file, int resolution, double eps, int views, const std::string& distance,
+    defConvert(m, [](const std::filesystem::path& file, int resolution, double eps, int views, const std::string& distance,
              const std::string& sign, double band, double gammaSign, double gammaSurface, int filterNeighbors,
              double filterStddev, bool filter, bool normalize, int threads, const std::string& source) {
               const std::string path = file.string();
@@ -392,16 +405,8 @@ needs python3-openvdb.)")
               return convertPoints(cloud, resolution, eps, views, distance, sign, band, gammaSign, gammaSurface,
                                    filterNeighbors, filterStddev, filter, normalize, threads,
                                    source.empty() ? path : source);
-          },
-          py::arg("points"), py::arg("resolution") = d.volume.resolution, py::arg("eps") = d.sdf.eps,
-          py::arg("views") = d.sdf.visibility.views, py::arg("distance") = "plane", py::arg("sign") = "solid",
-          py::arg("band") = d.volume.band, py::arg("gamma_sign") = d.sdf.visibility.gammaSign,
-          py::arg("gamma_surface") = d.sdf.visibility.gammaSurface,
-          py::arg("filter_neighbors") = d.sdf.filterSettings.neighbors,
-          py::arg("filter_stddev") = d.sdf.filterSettings.stddevMultiplier, py::arg("filter") = d.sdf.filter,
-          py::arg("normalize") = d.sdf.normalize, py::arg("threads") = 0, py::arg("source") = "", kConvertDoc);
-    m.def("convert",
-          [](const DoubleArray& points, int resolution, double eps, int views, const std::string& distance,
+          });
+    defConvert(m, [](const DoubleArray& points, int resolution, double eps, int views, const std::string& distance,
              const std::string& sign, double band, double gammaSign, double gammaSurface, int filterNeighbors,
              double filterStddev, bool filter, bool normalize, int threads, const std::string& source) {
               std::size_t n = 0;
@@ -410,14 +415,7 @@ needs python3-openvdb.)")
               for (std::size_t i = 0; i < n; ++i) cloud[i] = Vec3(d[3 * i], d[3 * i + 1], d[3 * i + 2]);
               return convertPoints(cloud, resolution, eps, views, distance, sign, band, gammaSign, gammaSurface,
                                    filterNeighbors, filterStddev, filter, normalize, threads, source);
-          },
-          py::arg("points"), py::arg("resolution") = d.volume.resolution, py::arg("eps") = d.sdf.eps,
-          py::arg("views") = d.sdf.visibility.views, py::arg("distance") = "plane", py::arg("sign") = "solid",
-          py::arg("band") = d.volume.band, py::arg("gamma_sign") = d.sdf.visibility.gammaSign,
-          py::arg("gamma_surface") = d.sdf.visibility.gammaSurface,
-          py::arg("filter_neighbors") = d.sdf.filterSettings.neighbors,
-          py::arg("filter_stddev") = d.sdf.filterSettings.stddevMultiplier, py::arg("filter") = d.sdf.filter,
-          py::arg("normalize") = d.sdf.normalize, py::arg("threads") = 0, py::arg("source") = "", kConvertDoc);
+          });
 
     m.def("read", [](const std::filesystem::path& file) {
               const std::string path = file.string();
