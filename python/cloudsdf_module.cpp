@@ -172,8 +172,8 @@ Volume convertPoints(const PointCloud& cloud, int resolution, double eps, int vi
             v->info.source = source;
             writeInfo(v->info, *v->grid);
             // the points as a file keeps them: read(write(v)) is v
-            v->cloudPoints = storedPoints(v->cloudPoints, v->info.voxelSize);
-            v->surfacePoints = storedPoints(v->surfacePoints, v->info.voxelSize);
+            v->cloudPoints = storedPoints(v->cloudPoints, v->info.voxelSize());
+            v->surfacePoints = storedPoints(v->surfacePoints, v->info.voxelSize());
             return v;
         },
         threads);
@@ -208,7 +208,7 @@ template <class F>
 void defConvert(py::module_& m, F&& f) {
     const ConvertSettings d;
     m.def("convert", std::forward<F>(f), py::arg("points"), py::arg("resolution") = d.volume.resolution,
-          py::arg("eps") = d.sdf.eps, py::arg("views") = d.sdf.visibility.views, py::arg("distance") = "plane", py::arg("sign") = "solid",
+          py::arg("eps") = d.sdf.eps, py::arg("views") = d.sdf.visibility.views, py::arg("distance") = distanceModeName(d.sdf.distance), py::arg("sign") = signModeName(d.sdf.sign),
           py::arg("band") = d.volume.band, py::arg("gamma_sign") = d.sdf.visibility.gammaSign,
           py::arg("gamma_surface") = d.sdf.visibility.gammaSurface,
           py::arg("filter_neighbors") = d.sdf.filterSettings.neighbors,
@@ -295,8 +295,10 @@ the band.)")
                     threads);
                 return py::make_tuple(rows4(samples.pos), rows4(samples.neg));
             },
-            py::arg("count") = 500000, py::arg("seed") = 0, py::arg("near_fraction") = 0.94,
-            py::arg("variance") = 0.005, py::arg("variance2") = 0.0005, py::arg("rotation") = 0,
+            py::arg("count") = SampleSettings{}.count, py::arg("seed") = SampleSettings{}.seed,
+            py::arg("near_fraction") = SampleSettings{}.nearFraction,
+            py::arg("variance") = SampleSettings{}.variance, py::arg("variance2") = SampleSettings{}.variance2,
+            py::arg("rotation") = 0,
             py::arg("rotations") = 1, py::arg("threads") = 0,
             R"(DeepSDF training samples, exactly the arrays `cloudsdf sample` writes
 for the same settings: (pos, neg), float32 (n, 4) rows x y z sdf in
@@ -316,7 +318,8 @@ files `--rotations K` writes).)")
                     for (int k = 0; k < 3; ++k) f[3 * i + k] = mesh.triangles[i][k];
                 return py::make_tuple(cloudArray(mesh.vertices), faces);
             },
-            py::arg("iso") = 0.0, py::arg("adaptivity") = 0.0, py::arg("normalized") = false,
+            py::arg("iso") = MeshSettings{}.iso, py::arg("adaptivity") = MeshSettings{}.adaptivity,
+            py::arg("normalized") = MeshSettings{}.normalized,
             R"(The closed, outward triangle mesh of the level set `iso` (normalized
 units), as `cloudsdf mesh`: (vertices (V, 3) float64, faces (F, 3) int32),
 in the cloud's units unless normalized=True.)")
@@ -345,7 +348,8 @@ in the cloud's units unless normalized=True.)")
                 return jsonToPython(text);
             },
             py::arg("leaf_method") = "points", py::arg("method") = "mesh", py::arg("compare") = false,
-            py::arg("point_radius") = 0.5, py::arg("thick_depth") = 1.0, py::arg("adaptivity") = 0.0,
+            py::arg("point_radius") = MeasureSettings{}.pointRadius,
+            py::arg("thick_depth") = MeasureSettings{}.thickDepth, py::arg("adaptivity") = MeasureSettings{}.adaptivity,
             py::arg("max_components") = 100,
             R"(Area, volume and one-sided leaf area: the dict of `cloudsdf area --json`
 (keys total_area, volume, leaf_area, thick_area, ..., components), the same
@@ -368,11 +372,11 @@ with, grid statistics, stored point counts.)")
             },
             R"(The `sdf` grid as a pyopenvdb.FloatGrid (a copy, with its metadata);
 needs python3-openvdb.)")
-        .def_property_readonly("resolution", [](const Volume& self) { return self.v->info.resolution; })
-        .def_property_readonly("eps", [](const Volume& self) { return self.v->info.eps; },
+        .def_property_readonly("resolution", [](const Volume& self) { return self.v->info.resolution(); })
+        .def_property_readonly("eps", [](const Volume& self) { return self.v->info.eps(); },
                                "eps of f = vis * dist - eps, normalized units")
-        .def_property_readonly("voxel_size", [](const Volume& self) { return self.v->info.voxelSize; })
-        .def_property_readonly("band", [](const Volume& self) { return self.v->info.band; })
+        .def_property_readonly("voxel_size", [](const Volume& self) { return self.v->info.voxelSize(); })
+        .def_property_readonly("band", [](const Volume& self) { return self.v->info.band(); })
         .def_property_readonly("scale", [](const Volume& self) { return self.v->info.scale; },
                                "normalized = (x + offset) * scale")
         .def_property_readonly("offset", [](const Volume& self) {
@@ -386,8 +390,8 @@ needs python3-openvdb.)")
                                "the stored surface points P_s (normalized units)")
         .def_readonly("path", &Volume::path, "the file read or last written ('' if none)")
         .def("__repr__", [](const Volume& self) {
-            return "<cloudsdf.Volume resolution=" + std::to_string(self.v->info.resolution) +
-                   " eps=" + std::to_string(self.v->info.eps) + " active_voxels=" +
+            return "<cloudsdf.Volume resolution=" + std::to_string(self.v->info.resolution()) +
+                   " eps=" + std::to_string(self.v->info.eps()) + " active_voxels=" +
                    std::to_string(self.v->grid->activeVoxelCount()) +
                    (self.path.empty() ? std::string() : " path='" + self.path + "'") + ">";
         });

@@ -441,7 +441,7 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
         throw ValueError("thickDepth must be positive");
     if (!(settings.pointRadius > 0) || !std::isfinite(settings.pointRadius))
         throw ValueError("pointRadius must be positive");
-    const double eps = volume.info.eps;
+    const double eps = volume.info.eps();
     if (!(eps > 0) || !std::isfinite(eps))
         throw InputError("the volume's eps is " + std::to_string(eps) +
                          ": leaf area needs the eps-model of eq. (1) with eps > 0");

@@ -118,7 +118,7 @@ TriangleMesh extractMesh(const SdfVolume& volume, const MeshSettings& settings) 
     if (!(settings.adaptivity >= 0.0 && settings.adaptivity <= 1.0))
         throw ValueError("mesh adaptivity must be in [0, 1], got " +
                          std::to_string(settings.adaptivity));
-    const double band = volume.info.band > 0 ? volume.info.band
+    const double band = volume.info.band() > 0 ? volume.info.band()
                                              : double(volume.grid->background());
     if (!std::isfinite(settings.iso) || std::abs(settings.iso) >= band)
         throw ValueError("iso value " + std::to_string(settings.iso) +

@@ -53,7 +53,7 @@ private:
     double spare_ = 0;
 };
 
-void checkSampling(const SampleSettings& s, double area) {
+void checkSampling(const ScanSettings& s, double area) {
     if (!(s.density > 0) || !std::isfinite(s.density))
         throw ValueError("density must be positive, got " + std::to_string(s.density));
     if (!(s.noise >= 0) || !std::isfinite(s.noise))
@@ -75,7 +75,7 @@ void addNoise(PointCloud& points, double sigma, Random& rng) {
 // A one-part shape's cloud: round(density * area) draws of `point`, then
 // the noise, all from one stream seeded with settings.seed.
 template <class Draw>
-PointCloud sampleOnePart(const SampleSettings& s, double area, Draw point) {
+PointCloud sampleOnePart(const ScanSettings& s, double area, Draw point) {
     checkSampling(s, area);
     Random rng(s.seed);
     PointCloud pts(countFor(s.density, area));
@@ -145,7 +145,7 @@ public:
         t.volume = 4.0 / 3.0 * kPi * r_ * r_ * r_;
         return t;
     }
-    PointCloud sample(const SampleSettings& s) const override {
+    PointCloud sample(const ScanSettings& s) const override {
         return sampleOnePart(s, truth().area, [this](Random& rng) {
             const double z = rng.uniform(-1, 1), phi = rng.uniform(0, 2 * kPi);
             const double rho = std::sqrt(std::max(0.0, 1 - z * z));
@@ -175,7 +175,7 @@ public:
         t.volume = 2 * kPi * kPi * R_ * r_ * r_;
         return t;
     }
-    PointCloud sample(const SampleSettings& s) const override {
+    PointCloud sample(const ScanSettings& s) const override {
         return sampleOnePart(s, truth().area, [this](Random& rng) {
             double theta;
             do theta = rng.uniform(0, 2 * kPi);  // area element (R + r cos theta)
@@ -206,7 +206,7 @@ public:
         t.closed = false;
         return t;
     }
-    PointCloud sample(const SampleSettings& s) const override {
+    PointCloud sample(const ScanSettings& s) const override {
         return sampleOnePart(s, truth().area, [this](Random& rng) {
             const double rho = r_ * std::sqrt(rng.uniform()), phi = rng.uniform(0, 2 * kPi);
             return Vec3(rho * std::cos(phi), rho * std::sin(phi), 0.0);
@@ -236,7 +236,7 @@ public:
         t.volume = 8 * h_[0] * h_[1] * h_[2];
         return t;
     }
-    PointCloud sample(const SampleSettings& s) const override {
+    PointCloud sample(const ScanSettings& s) const override {
         checkSampling(s, truth().area);
         Random rng(s.seed);
         PointCloud pts;
@@ -413,7 +413,7 @@ public:
         return t;
     }
 
-    PointCloud sample(const SampleSettings& s) const override {
+    PointCloud sample(const ScanSettings& s) const override {
         const ShapeTruth truth = this->truth();
         checkSampling(s, truth.area);
         Random rng(s.seed);
@@ -617,19 +617,18 @@ SdfVolume distanceVolume(const Shape& shape, double eps, const VolumeSettings& s
     volume.grid = grid;
     volume.info.offset = norm.offset;
     volume.info.scale = norm.scale;
-    volume.info.eps = eps;
-    volume.info.resolution = settings.resolution;
-    volume.info.voxelSize = dx;
-    volume.info.band = band;
-    volume.info.views = 0;
-    volume.info.filtered = false;
+    volume.info.settings.sdf.eps = eps;
+    volume.info.settings.sdf.visibility.views = 0;  // no views: the truth itself
+    volume.info.settings.sdf.filter = false;
+    volume.info.settings.volume.resolution = settings.resolution;
+    volume.info.settings.volume.band = band;
     volume.info.activeVoxels = grid->activeVoxelCount();
     volume.info.source = "synth:" + shape.truth().shape;
     writeInfo(volume.info, *grid);  // so that writeVolume/readVolume take it
     return volume;
 }
 
-void writeTruth(const std::string& path, const ShapeTruth& t, const SampleSettings& s,
+void writeTruth(const std::string& path, const ShapeTruth& t, const ScanSettings& s,
                 std::size_t points) {
     nlohmann::json j;
     j["shape"] = t.shape;

@@ -174,28 +174,16 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     volume.surfacePoints = surface;
     volume.cloudPoints = sdf.points();
     VolumeInfo& info = volume.info;
-    const SdfSettings& s = sdf.settings();
+    info.settings.sdf = sdf.settings();
+    info.settings.volume = settings;
+    info.settings.volume.band = band;
     info.offset = sdf.normalization().offset;
     info.scale = sdf.normalization().scale;
-    info.eps = eps;
-    info.distance = distanceModeName(s.distance);
-    info.sign = signModeName(s.sign);
     info.signWall = solid.wall;
     info.signEnclosedVoxels = solid.enclosedVoxels;
     info.signWallVoxelsChanged = solid.wallVoxelsChanged;
-    info.views = s.visibility.views;
-    info.viewRadius = s.visibility.viewRadius;
-    info.gammaSign = s.visibility.gammaSign;
-    info.gammaSurface = s.visibility.gammaSurface;
     info.hprRadiusSign = sdf.visibility().signRadius();
     info.hprRadiusSurface = sdf.visibility().surfaceRadius();
-    info.resolution = settings.resolution;
-    info.voxelSize = voxel;
-    info.band = band;
-    info.filtered = s.filter;
-    info.filterNeighbors = s.filterSettings.neighbors;
-    info.filterStddev = s.filterSettings.stddevMultiplier;
-    info.normalized = s.normalize;
     info.pointsIn = sdf.counts().pointsIn;
     info.pointsFiltered = sdf.counts().pointsFiltered;
     info.surfacePoints = sdf.counts().surfacePoints;
@@ -226,89 +214,120 @@ SdfVolume convertCloud(const PointCloud& raw, const ConvertSettings& settings,
 // ---------------------------------------------------------------------------
 // Metadata
 
-void writeInfo(const VolumeInfo& i, openvdb::GridBase& g) {
-    g.insertMeta("offset", openvdb::Vec3DMetadata(openvdb::Vec3d(i.offset.x(), i.offset.y(), i.offset.z())));
-    g.insertMeta("scale", openvdb::DoubleMetadata(i.scale));
-    g.insertMeta("eps", openvdb::DoubleMetadata(i.eps));
-    g.insertMeta("distance", openvdb::StringMetadata(i.distance));
-    g.insertMeta("sign", openvdb::StringMetadata(i.sign));
-    g.insertMeta("sign_wall", openvdb::DoubleMetadata(i.signWall));
-    g.insertMeta("sign_enclosed_voxels", openvdb::Int64Metadata(openvdb::Int64(i.signEnclosedVoxels)));
-    g.insertMeta("sign_wall_voxels_changed", openvdb::Int64Metadata(openvdb::Int64(i.signWallVoxelsChanged)));
-    g.insertMeta("views", openvdb::Int32Metadata(i.views));
-    g.insertMeta("view_radius", openvdb::DoubleMetadata(i.viewRadius));
-    g.insertMeta("gamma_sign", openvdb::DoubleMetadata(i.gammaSign));
-    g.insertMeta("gamma_surface", openvdb::DoubleMetadata(i.gammaSurface));
-    g.insertMeta("hpr_radius_sign", openvdb::DoubleMetadata(i.hprRadiusSign));
-    g.insertMeta("hpr_radius_surface", openvdb::DoubleMetadata(i.hprRadiusSurface));
-    g.insertMeta("resolution", openvdb::Int32Metadata(i.resolution));
-    g.insertMeta("voxel_size", openvdb::DoubleMetadata(i.voxelSize));
-    g.insertMeta("band", openvdb::DoubleMetadata(i.band));
-    g.insertMeta("filtered", openvdb::BoolMetadata(i.filtered));
-    g.insertMeta("filter_neighbors", openvdb::Int32Metadata(i.filterNeighbors));
-    g.insertMeta("filter_stddev", openvdb::DoubleMetadata(i.filterStddev));
-    g.insertMeta("normalized", openvdb::BoolMetadata(i.normalized));
-    g.insertMeta("points_in", openvdb::Int64Metadata(openvdb::Int64(i.pointsIn)));
-    g.insertMeta("points_filtered", openvdb::Int64Metadata(openvdb::Int64(i.pointsFiltered)));
-    g.insertMeta("surface_points", openvdb::Int64Metadata(openvdb::Int64(i.surfacePoints)));
-    g.insertMeta("source", openvdb::StringMetadata(i.source));
-    g.insertMeta("cloudsdf_version", openvdb::StringMetadata(i.version));
+namespace {
+
+/// The metadata type each stored field is written as.
+openvdb::Metadata::Ptr toMeta(const Vec3& v) { return openvdb::Vec3DMetadata(openvdb::Vec3d(v.x(), v.y(), v.z())).copy(); }
+openvdb::Metadata::Ptr toMeta(double v) { return openvdb::DoubleMetadata(v).copy(); }
+openvdb::Metadata::Ptr toMeta(int v) { return openvdb::Int32Metadata(v).copy(); }
+openvdb::Metadata::Ptr toMeta(std::uint64_t v) { return openvdb::Int64Metadata(openvdb::Int64(v)).copy(); }
+openvdb::Metadata::Ptr toMeta(bool v) { return openvdb::BoolMetadata(v).copy(); }
+openvdb::Metadata::Ptr toMeta(const std::string& v) { return openvdb::StringMetadata(v).copy(); }
+openvdb::Metadata::Ptr toMeta(DistanceMode v) { return toMeta(std::string(distanceModeName(v))); }
+openvdb::Metadata::Ptr toMeta(SignMode v) { return toMeta(std::string(signModeName(v))); }
+
+template <class M, class T>
+bool fromMeta(const openvdb::GridBase& g, const char* key, T& value) {
+    const auto m = g.getMetadata<M>(key);
+    if (m) value = T(m->value());
+    return bool(m);
+}
+bool fromMeta(const openvdb::GridBase& g, const char* key, Vec3& v) {
+    openvdb::Vec3d o;
+    if (!fromMeta<openvdb::Vec3DMetadata>(g, key, o)) return false;
+    v = Vec3(o.x(), o.y(), o.z());
+    return true;
+}
+bool fromMeta(const openvdb::GridBase& g, const char* key, double& v) { return fromMeta<openvdb::DoubleMetadata>(g, key, v); }
+bool fromMeta(const openvdb::GridBase& g, const char* key, int& v) { return fromMeta<openvdb::Int32Metadata>(g, key, v); }
+bool fromMeta(const openvdb::GridBase& g, const char* key, std::uint64_t& v) { return fromMeta<openvdb::Int64Metadata>(g, key, v); }
+bool fromMeta(const openvdb::GridBase& g, const char* key, bool& v) { return fromMeta<openvdb::BoolMetadata>(g, key, v); }
+bool fromMeta(const openvdb::GridBase& g, const char* key, std::string& v) { return fromMeta<openvdb::StringMetadata>(g, key, v); }
+template <class Mode, class Parse>
+bool modeFromMeta(const openvdb::GridBase& g, const char* key, Mode& v, Parse parse) {
+    std::string name;
+    if (!fromMeta(g, key, name)) return false;
+    try {
+        v = parse(name);
+    } catch (const ValueError&) {
+        throw InputError(std::string("volume metadata '") + key + "' is '" + name.substr(0, 40) + "', not a known mode");
+    }
+    return true;
+}
+bool fromMeta(const openvdb::GridBase& g, const char* key, DistanceMode& v) { return modeFromMeta(g, key, v, parseDistanceMode); }
+bool fromMeta(const openvdb::GridBase& g, const char* key, SignMode& v) { return modeFromMeta(g, key, v, parseSignMode); }
+
+/// Whether a key every cloudsdf volume has, or one that older volumes lack
+/// (their value is then the one they were made with: the default of
+/// VolumeInfo, or what readInfo sets).
+enum class Key { Required, Optional };
+
+/// Every stored value: its metadata key and its place in VolumeInfo, once.
+/// writeInfo and readInfo both walk this list, so that nothing is written
+/// that is not read back, and the reverse.
+template <class Info, class Visit>
+void forEachStored(Info& i, Visit&& visit) {
+    auto& s = i.settings;
+    visit("offset", i.offset, Key::Required);
+    visit("scale", i.scale, Key::Required);
+    visit("eps", s.sdf.eps, Key::Required);
+    visit("distance", s.sdf.distance, Key::Required);
+    visit("sign", s.sdf.sign, Key::Optional);  // since 0.1.x's solid sign (readInfo)
+    visit("sign_wall", i.signWall, Key::Optional);
+    visit("sign_enclosed_voxels", i.signEnclosedVoxels, Key::Optional);
+    visit("sign_wall_voxels_changed", i.signWallVoxelsChanged, Key::Optional);
+    visit("views", s.sdf.visibility.views, Key::Required);
+    visit("view_radius", s.sdf.visibility.viewRadius, Key::Required);
+    visit("gamma_sign", s.sdf.visibility.gammaSign, Key::Required);
+    visit("gamma_surface", s.sdf.visibility.gammaSurface, Key::Required);
+    visit("hpr_radius_sign", i.hprRadiusSign, Key::Required);
+    visit("hpr_radius_surface", i.hprRadiusSurface, Key::Required);
+    visit("resolution", s.volume.resolution, Key::Required);
+    visit("band", s.volume.band, Key::Required);
+    visit("filtered", s.sdf.filter, Key::Required);
+    visit("filter_neighbors", s.sdf.filterSettings.neighbors, Key::Required);
+    visit("filter_stddev", s.sdf.filterSettings.stddevMultiplier, Key::Required);
+    visit("normalized", s.sdf.normalize, Key::Required);
+    visit("points_in", i.pointsIn, Key::Required);
+    visit("points_filtered", i.pointsFiltered, Key::Required);
+    visit("surface_points", i.surfacePoints, Key::Required);
+    visit("source", i.source, Key::Required);
+    visit("cloudsdf_version", i.version, Key::Required);
+}
+
+}  // namespace
+
+void writeInfo(const VolumeInfo& info, openvdb::GridBase& g) {
+    forEachStored(info, [&g](const char* key, const auto& value, Key) { g.insertMeta(key, *toMeta(value)); });
+    g.insertMeta("voxel_size", openvdb::DoubleMetadata(info.voxelSize()));  // for readers without the resolution rule
 }
 
 VolumeInfo readInfo(const openvdb::GridBase& g) {
     if (!g.getMetadata<openvdb::StringMetadata>("cloudsdf_version"))
         throw InputError("grid '" + g.getName() + "' was not written by cloudsdf (no cloudsdf_version metadata)");
-    auto get = [&g](const char* key, auto fallback) {
-        using T = decltype(fallback);
-        if (auto m = g.getMetadata<openvdb::TypedMetadata<T>>(key)) return m->value();
-        throw InputError(std::string("volume metadata '") + key + "' is missing or of the wrong type");
-    };
     VolumeInfo i;
-    const openvdb::Vec3d o = get("offset", openvdb::Vec3d());
-    i.offset = Vec3(o.x(), o.y(), o.z());
-    i.scale = get("scale", 0.0);
-    i.eps = get("eps", 0.0);
-    i.distance = get("distance", std::string());
     // volumes written before the solid sign carry no "sign": they are HPR's
-    if (g.getMetadata<openvdb::StringMetadata>("sign")) {
-        i.sign = get("sign", std::string());
-        i.signWall = get("sign_wall", 0.0);
-        i.signEnclosedVoxels = std::uint64_t(get("sign_enclosed_voxels", openvdb::Int64()));
-        i.signWallVoxelsChanged = std::uint64_t(get("sign_wall_voxels_changed", openvdb::Int64()));
-    } else {
-        i.sign = "hpr";
-    }
-    i.views = get("views", 0);
-    i.viewRadius = get("view_radius", 0.0);
-    i.gammaSign = get("gamma_sign", 0.0);
-    i.gammaSurface = get("gamma_surface", 0.0);
-    i.hprRadiusSign = get("hpr_radius_sign", 0.0);
-    i.hprRadiusSurface = get("hpr_radius_surface", 0.0);
-    i.resolution = get("resolution", 0);
-    i.voxelSize = get("voxel_size", 0.0);
-    i.band = get("band", 0.0);
-    i.filtered = get("filtered", false);
-    i.filterNeighbors = get("filter_neighbors", 0);
-    i.filterStddev = get("filter_stddev", 0.0);
-    i.normalized = get("normalized", false);
-    i.pointsIn = std::uint64_t(get("points_in", openvdb::Int64()));
-    i.pointsFiltered = std::uint64_t(get("points_filtered", openvdb::Int64()));
-    i.surfacePoints = std::uint64_t(get("surface_points", openvdb::Int64()));
-    i.source = get("source", std::string());
-    i.version = get("cloudsdf_version", std::string());
-    if (!(i.scale > 0) || !(i.voxelSize > 0) || !(i.band > 0))
+    i.settings.sdf.sign = SignMode::Hpr;
+    forEachStored(i, [&g](const char* key, auto& value, Key key_kind) {
+        if (!fromMeta(g, key, value) && key_kind == Key::Required)
+            throw InputError(std::string("volume metadata '") + key + "' is missing or of the wrong type");
+    });
+    double voxelSize = 0;
+    if (!fromMeta(g, "voxel_size", voxelSize))
+        throw InputError("volume metadata 'voxel_size' is missing or of the wrong type");
+    if (!(i.scale > 0) || !(voxelSize > 0) || !(i.band() > 0))
         throw InputError("volume metadata has a non-positive scale, voxel size or band");
     // Values a volume from convert or synth can have; anything else would
     // turn into NaN vertices or unbounded work downstream (issue 16).
     if (!i.offset.allFinite()) throw InputError("volume metadata 'offset' is not finite");
     if (!(i.scale >= 1e-12 && i.scale <= 1e12))
         throw InputError("volume metadata 'scale' " + std::to_string(i.scale) + " is outside 1e-12 .. 1e12");
-    if (i.resolution < 8 || i.resolution > 4096)
-        throw InputError("volume metadata 'resolution' " + std::to_string(i.resolution) + " is outside 8 .. 4096");
-    if (!(std::abs(i.voxelSize * i.resolution - 2.0) <= 1e-6))
+    if (i.resolution() < 8 || i.resolution() > 4096)
+        throw InputError("volume metadata 'resolution' " + std::to_string(i.resolution()) + " is outside 8 .. 4096");
+    if (!(std::abs(voxelSize * i.resolution() - 2.0) <= 1e-6))
         throw InputError("volume metadata 'voxel_size' is not 2 / resolution");
-    if (!(i.band < 4.0)) throw InputError("volume metadata 'band' is not below 4 normalized units");
-    if (!std::isfinite(i.eps)) throw InputError("volume metadata 'eps' is not finite");
+    if (!(i.band() < 4.0)) throw InputError("volume metadata 'band' is not below 4 normalized units");
+    if (!std::isfinite(i.eps())) throw InputError("volume metadata 'eps' is not finite");
     return i;
 }
 
@@ -473,7 +492,7 @@ void writeVolume(const std::string& path, const SdfVolume& volume, PointStorage 
         // by name (OpenVDB's File), Blender shows the first
         openvdb::GridPtrVec grids;
         grids.push_back(volume.grid);
-        const double cell = 4 * volume.info.voxelSize;
+        const double cell = 4 * volume.info.voxelSize();
         if (storage == PointStorage::Lists) {
             if (!volume.surfacePoints.empty()) grids.push_back(pointList(volume.surfacePoints, cell, "surface_points"));
             if (!volume.cloudPoints.empty()) grids.push_back(pointList(volume.cloudPoints, cell, "source_points"));
@@ -516,7 +535,7 @@ void checkActiveRegion(const std::string& path, const FloatGrid& grid, const Vol
                          " active tiles (a cloudsdf volume has none)");
     if (tree.activeVoxelCount() == 0) throw InputError(path + ": the 'sdf' grid has no active voxels (no surface)");
     const openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
-    const int r = info.resolution;
+    const int r = info.resolution();
     const openvdb::CoordBBox allowed(Coord(-r), Coord(r));
     if (!allowed.isInside(box))
         throw InputError(path + ": the 'sdf' grid's active voxels reach outside [-" + std::to_string(r) +
@@ -525,7 +544,7 @@ void checkActiveRegion(const std::string& path, const FloatGrid& grid, const Vol
     if (!(bg > 0 && std::isfinite(bg))) throw InputError(path + ": the 'sdf' grid's background is not positive");
     const openvdb::Vec3d v = grid.voxelSize();
     if (!grid.hasUniformVoxels() || !grid.transform().isLinear() ||
-        !(std::abs(v[0] - info.voxelSize) <= 1e-9 * info.voxelSize + 1e-12))
+        !(std::abs(v[0] - info.voxelSize()) <= 1e-9 * info.voxelSize() + 1e-12))
         throw InputError(path + ": the 'sdf' grid's transform does not match its voxel_size metadata");
 }
 

@@ -316,7 +316,7 @@ TEST(HostileVdb, MetadataThatWouldGiveNaNOrUnboundedWorkIsRefused) {
     }
     {
         SdfVolume v = smallSphere();
-        v.info.band = std::numeric_limits<double>::infinity();
+        v.info.settings.volume.band = std::numeric_limits<double>::infinity();
         writeInfo(v.info, *v.grid);
         writeVolume(dir.file("band.vdb"), v);
         vdbError(dir.file("band.vdb"), {"'band'"});

@@ -32,8 +32,8 @@ SdfVolume idealVolume(const Shape& shape, double eps, int resolution,
 
 double rel(double measured, double truth) { return (measured - truth) / truth; }
 
-SampleSettings sampling(double density, double noise = 0) {
-    SampleSettings s;
+ScanSettings sampling(double density, double noise = 0) {
+    ScanSettings s;
     s.density = density;
     s.noise = noise;
     return s;
@@ -48,7 +48,7 @@ public:
         t.area = 4 * M_PI * (0.3 * 0.3 + 0.2 * 0.2);
         return t;
     }
-    PointCloud sample(const SampleSettings&) const override { return {}; }
+    PointCloud sample(const ScanSettings&) const override { return {}; }
     double distance(const Vec3& x) const override {
         return std::min((x - Vec3(-0.4, 0, 0)).norm() - 0.3, (x - Vec3(0.5, 0, 0)).norm() - 0.2);
     }
@@ -181,12 +181,12 @@ TEST(MeasureMeshInput, AreaVolumeAndComponentsOfAMesh) {
 TEST(MeasureErrors, NoSurfaceOrNoEps) {
     SdfVolume v = idealVolume(*makeSphere(0.5), 0.02, 32);
     SdfVolume empty = v;
-    empty.grid = openvdb::FloatGrid::create(float(v.info.band));
+    empty.grid = openvdb::FloatGrid::create(float(v.info.band()));
     empty.grid->setTransform(v.grid->transform().copy());
     empty.grid->setGridClass(openvdb::GRID_LEVEL_SET);
     EXPECT_THROW(measureVolume(empty), InputError);
     SdfVolume noEps = v;
-    noEps.info.eps = 0;
+    noEps.info.settings.sdf.eps = 0;
     EXPECT_THROW(measureVolume(noEps), InputError);
     MeasureSettings bad;
     bad.thickDepth = 0;
@@ -211,7 +211,7 @@ TEST(MeasurePipeline, SphereFromPointsWithinOnePercent) {
     const auto sphere = makeSphere(0.8);
     const SdfVolume v = convertClean(sphere->sample(sampling(5000)), 128);
     const AreaMeasure m = measureVolume(v);
-    const double R = 1.0 + v.info.eps;  // normalized: the sphere touches the unit sphere
+    const double R = 1.0 + v.info.eps();  // normalized: the sphere touches the unit sphere
     const double S = 4 * M_PI * R * R, V = 4.0 / 3.0 * M_PI * R * R * R;
     const double Rc = 0.8 * R;          // cloud units
     std::printf("sphere from %zu points @128: S %+.3f%% V %+.3f%%, cloud S %+.3f%%\n",
@@ -344,7 +344,7 @@ TEST(MeasurePipeline, PointsSamplingErrorIsCalibratedOnASparsePlant) {
         PlantSettings ps;
         ps.leaves = 4;
         ps.seed = std::uint64_t(seed);
-        SampleSettings ss = sampling(2e4);
+        ScanSettings ss = sampling(2e4);
         ss.seed = std::uint64_t(seed);
         const auto plant = makePlant(ps);
         const AreaMeasure m = measureVolume(convertCloud(plant->sample(ss), ConvertSettings{}));
@@ -424,10 +424,10 @@ TEST(AreaCli, JsonKeysInCloudAndNormalizedUnits) {
 TEST(AreaCli, BadInputFails) {
     ScratchDir dir;
     SdfVolume v = idealVolume(*makeSphere(0.5), 0.02, 32);
-    v.grid = openvdb::FloatGrid::create(float(v.info.band));  // no surface at all
+    v.grid = openvdb::FloatGrid::create(float(v.info.band()));  // no surface at all
     v.grid->setName("sdf");
     v.grid->setGridClass(openvdb::GRID_LEVEL_SET);
-    v.grid->setTransform(openvdb::math::Transform::createLinearTransform(v.info.voxelSize));
+    v.grid->setTransform(openvdb::math::Transform::createLinearTransform(v.info.voxelSize()));
     writeInfo(v.info, *v.grid);
     writeVolume(dir.file("empty.vdb"), v);
     writeText(dir.file("cloud.ply"),

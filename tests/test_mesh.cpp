@@ -87,7 +87,7 @@ TEST(MeshExtract, SphereIsClosedAndOutward) {
         inward += (b - a).cross(c - a).dot((a + b + c) / 3.0) <= 0;
     }
     EXPECT_EQ(inward, 0);
-    for (const Vec3& p : mesh.vertices) EXPECT_NEAR(p.norm(), R, 0.25 * v.info.voxelSize);
+    for (const Vec3& p : mesh.vertices) EXPECT_NEAR(p.norm(), R, 0.25 * v.info.voxelSize());
 }
 
 TEST(MeshExtract, TorusAndBoxAreClosedWithTheRightGenus) {
@@ -163,7 +163,7 @@ TEST(MeshExtract, NoSurfaceOrBadSettingsAreErrors) {
     ms.iso = 10.0;
     EXPECT_THROW(extractMesh(v, ms), ValueError);
     SdfVolume empty = v;
-    empty.grid = openvdb::FloatGrid::create(float(v.info.band));
+    empty.grid = openvdb::FloatGrid::create(float(v.info.band()));
     empty.grid->setTransform(v.grid->transform().copy());
     empty.grid->setGridClass(openvdb::GRID_LEVEL_SET);
     EXPECT_THROW(extractMesh(empty), InputError);
@@ -264,10 +264,10 @@ TEST(MeshCli, BadInputFailsAndWritesNothing) {
     ScratchDir dir;
     SdfVolume v = sphereVolume(0.5, 0.02, 32);
     writeVolume(dir.file("sphere.vdb"), v);
-    v.grid = openvdb::FloatGrid::create(float(v.info.band));  // no surface at all
+    v.grid = openvdb::FloatGrid::create(float(v.info.band()));  // no surface at all
     v.grid->setName("sdf");
     v.grid->setGridClass(openvdb::GRID_LEVEL_SET);
-    v.grid->setTransform(openvdb::math::Transform::createLinearTransform(v.info.voxelSize));
+    v.grid->setTransform(openvdb::math::Transform::createLinearTransform(v.info.voxelSize()));
     writeInfo(v.info, *v.grid);
     writeVolume(dir.file("empty.vdb"), v);
     const std::size_t before = listDir(dir.path()).size();

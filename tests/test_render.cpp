@@ -139,9 +139,8 @@ TEST(RenderCli, CloudAndItsVolumeFromTheSameView) {
     ideal.grid = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(1.02f, openvdb::Vec3f(0), 2.0f / 128);
     ideal.grid->setName("sdf");
     ideal.info.scale = 0.5;
-    ideal.info.resolution = 128;
-    ideal.info.voxelSize = 2.0 / 128;
-    ideal.info.band = 3 * 2.0 / 128;  // createLevelSetSphere's half width
+    ideal.info.settings.volume.resolution = 128;
+    ideal.info.settings.volume.band = 3 * 2.0 / 128;  // createLevelSetSphere's half width
     ideal.surfacePoints = PointCloud(cloud.begin(), cloud.begin() + 100);
     for (Vec3& p : ideal.surfacePoints) p *= 0.5;
     writeInfo(ideal.info, *ideal.grid);

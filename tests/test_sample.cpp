@@ -45,9 +45,8 @@ SdfVolume sphereVolume(double radius, const Vec3& centre, int resolution = 128) 
     grid->setName("sdf");
     SdfVolume v;
     v.grid = grid;
-    v.info.resolution = resolution;
-    v.info.voxelSize = voxel;
-    v.info.band = band;
+    v.info.settings.volume.resolution = resolution;
+    v.info.settings.volume.band = band;
     v.info.offset = Vec3(0.5, -0.25, 2.0);  // arbitrary, to see it in the normalization file
     v.info.scale = 0.125;
     return v;
@@ -109,7 +108,7 @@ TEST(Sample, ValuesAreTheSpheresDistanceInsideTheBand) {
     SampleSettings s;
     s.count = 200000;
     const SdfSamples out = sampler.sample(s);
-    const double voxel = v.info.voxelSize, band = v.info.band;
+    const double voxel = v.info.voxelSize(), band = v.info.band();
     std::size_t inBand = 0;
     double worst = 0;
     for (const Vec4f& q : rows(out)) {
@@ -227,7 +226,7 @@ TEST(Sample, SurfacePointsAreUniformByAreaNotByDensity) {
         small += std::abs(d1) < std::abs(d2);
         worst = std::max(worst, std::min(std::abs(d1), std::abs(d2)));
     }
-    EXPECT_LT(worst, 0.1 * v.info.voxelSize);  // on the surface (the mesh's chords)
+    EXPECT_LT(worst, 0.1 * v.info.voxelSize());  // on the surface (the mesh's chords)
     const double sigma = std::sqrt(0.2 * 0.8 / pts.size());
     EXPECT_NEAR(double(small) / pts.size(), 0.2, 5 * sigma);
     // Within one sphere, uniform over directions: mean position is its centre.
@@ -287,14 +286,14 @@ TEST(Sample, RotatedCopiesRotatedBackMatchTheUnrotatedVolume) {
             // rotated back into the volume's frame, the volume gives the same value
             worstBack = std::max(worstBack, std::abs(sampler.value(R.transpose() * x) - q[3]));
             const double d = sphereSdf(x, rc, r);  // the rotated sphere, analytically
-            if (std::abs(d) < v.info.band - 2 * v.info.voxelSize) {
+            if (std::abs(d) < v.info.band() - 2 * v.info.voxelSize()) {
                 worstAnalytic = std::max(worstAnalytic, std::abs(d - q[3]));
                 meanNear += d;
                 ++near;
             }
         }
         EXPECT_LT(worstBack, 2e-5) << "copy " << j;  // float rounding of the stored x
-        EXPECT_LT(worstAnalytic, 0.05 * v.info.voxelSize) << "copy " << j;
+        EXPECT_LT(worstAnalytic, 0.05 * v.info.voxelSize()) << "copy " << j;
         EXPECT_GT(near, s.count / 2);
         EXPECT_NEAR(meanNear / near, 0.0, 0.01);  // samples surround the rotated sphere
     }
@@ -349,7 +348,7 @@ TEST(Sample, WritesSamplesNormalizationAndSurfaceForEveryCopy) {
     EXPECT_EQ(sum["count"], 20000);
     EXPECT_TRUE(sum["pos_all_positive"].get<bool>());
     EXPECT_TRUE(sum["neg_all_nonpositive"].get<bool>());
-    EXPECT_LT(sum["max_error"].get<double>(), 0.05 * v.info.voxelSize);
+    EXPECT_LT(sum["max_error"].get<double>(), 0.05 * v.info.voxelSize());
 }
 
 TEST(Sample, FailuresLeaveNoFileBehind) {
@@ -382,7 +381,7 @@ TEST(Sample, BadSettingsAndVolumesThrow) {
     SdfVolume flat;  // all outside: no zero level set
     flat.grid = openvdb::FloatGrid::create(0.1f);
     flat.grid->setName("sdf");
-    flat.info.band = 0.1;
+    flat.info.settings.volume.band = 0.1;
     EXPECT_THROW(SdfSampler{flat}, InputError);
 }
 
@@ -422,7 +421,7 @@ Agreement agreement(const PointCloud& cloud, const ConvertSettings& settings, st
     s.nearFraction = 1.0;  // only near-surface samples
     const SdfSamples out = sampler.sample(s);
     const auto all = rows(out);
-    const double band = volume.info.band, voxel = volume.info.voxelSize;
+    const double band = volume.info.band(), voxel = volume.info.voxelSize();
     const openvdb::math::Transform& xf = volume.grid->transform();
     std::size_t good = 0, n = 0, smooth = 0, smoothGood = 0;
     int hint = 0;

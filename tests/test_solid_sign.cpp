@@ -90,7 +90,7 @@ struct SphereCheck {
 // radius scale (normalized) around offset * scale, grown by eps.
 SphereCheck checkSphere(const SdfVolume& v) {
     SphereCheck c;
-    const double eps = v.info.eps, voxel = v.info.voxelSize, r = v.info.scale;
+    const double eps = v.info.eps(), voxel = v.info.voxelSize(), r = v.info.scale;
     const Vec3 centre = v.info.offset * v.info.scale;
     auto truth = [&](const Vec3& x) { return (x - centre).norm() - r - eps; };
 
@@ -142,7 +142,7 @@ class RandomSphere : public ::testing::TestWithParam<SphereCase> {};
 TEST_P(RandomSphere, IsOneSolidComponentWithTheRightValuesUnderTheSurface) {
     const auto [points, noise, areaTolerance] = GetParam();
     const SdfVolume v = convert(randomSphere(points, noise, 11), SignMode::Solid);
-    EXPECT_EQ(v.info.sign, "solid");
+    EXPECT_EQ(v.info.settings.sdf.sign, SignMode::Solid);
     const SphereCheck c = checkSphere(v);
     EXPECT_EQ(c.components, 1);
     EXPECT_LT(std::abs(c.areaError), areaTolerance);
@@ -162,7 +162,7 @@ INSTANTIATE_TEST_SUITE_P(SolidSign, RandomSphere,
 TEST(SolidSign, ThePapersSignLeaksOnTheSameSparseSphere) {
     // what the checks above guard against: inner bubbles, a hollow shell
     const SdfVolume v = convert(randomSphere(5000, 0.0, 11), SignMode::Hpr);
-    EXPECT_EQ(v.info.sign, "hpr");
+    EXPECT_EQ(v.info.settings.sdf.sign, SignMode::Hpr);
     const SphereCheck c = checkSphere(v);
     EXPECT_GT(c.components, 10);
     EXPECT_LT(c.signAccuracy, 0.99);
@@ -194,5 +194,5 @@ TEST(SolidSign, AnOpenSheetIsClosedByEpsExactlyAsBefore) {
 TEST(SolidSign, OlderVolumesReadAsHpr) {
     SdfVolume v = convert(randomSphere(2000, 0.0, 1), SignMode::Solid, 32);
     v.grid->removeMeta("sign");
-    EXPECT_EQ(readInfo(*v.grid).sign, "hpr");
+    EXPECT_EQ(readInfo(*v.grid).settings.sdf.sign, SignMode::Hpr);
 }

@@ -18,8 +18,8 @@ using namespace cloudsdf::test;
 
 namespace {
 
-SampleSettings sampling(double density, double noise = 0, std::uint64_t seed = 0) {
-    SampleSettings s;
+ScanSettings sampling(double density, double noise = 0, std::uint64_t seed = 0) {
+    ScanSettings s;
     s.density = density;
     s.noise = noise;
     s.seed = seed;
@@ -193,8 +193,8 @@ TEST(SynthVolume, IdealVolumeHoldsTheAnalyticSdfMinusEps) {
     const SdfVolume v = distanceVolume(*torus, eps, vs);
     EXPECT_EQ(v.grid->getName(), "sdf");
     EXPECT_EQ(v.grid->getGridClass(), openvdb::GRID_LEVEL_SET);
-    EXPECT_DOUBLE_EQ(v.info.eps, eps);
-    const double band = v.info.band;
+    EXPECT_DOUBLE_EQ(v.info.eps(), eps);
+    const double band = v.info.band();
     auto acc = v.grid->getConstAccessor();
     int wrong = 0, checked = 0;
     for (int i = -32; i < 32; ++i)

@@ -51,13 +51,13 @@ TEST(Volume, UnitSphereSignsAndValuesMatchTheAnalyticSdf) {
     // radius are off by about 3/N)
     EXPECT_NEAR(v.info.scale, 1.0 / 3.0, 1e-4);
     EXPECT_NEAR((v.info.offset - Vec3(-5, 2, -1)).norm(), 0, 1e-3);
-    const double eps = v.info.eps, voxel = v.info.voxelSize;
+    const double eps = v.info.eps(), voxel = v.info.voxelSize();
     const double h = coveringRadius(v.surfacePoints, fibonacciSphere(50000, 1.0));
     EXPECT_LT(h, 0.02);
 
     auto acc = v.grid->getConstAccessor();
     int checked = 0, wrongSign = 0, badValue = 0;
-    const int n = v.info.resolution;
+    const int n = v.info.resolution();
     for (int i = -n / 2; i < n / 2; ++i)
         for (int j = -n / 2; j < n / 2; ++j)
             for (int k = -n / 2; k < n / 2; ++k) {
@@ -69,7 +69,7 @@ TEST(Volume, UnitSphereSignsAndValuesMatchTheAnalyticSdf) {
                 ++checked;
                 wrongSign += (f < 0) != (truth < 0);
                 if (acc.isValueOn(ijk)) badValue += std::abs(f - truth) > h + 1e-5;
-                else badValue += std::abs(f) < v.info.band - 1e-5;  // inactive: clamped to the band
+                else badValue += std::abs(f) < v.info.band() - 1e-5;  // inactive: clamped to the band
             }
     EXPECT_GT(checked, n * n * n / 2);
     EXPECT_EQ(wrongSign, 0);
@@ -88,7 +88,7 @@ TEST(Volume, TorusHoleIsOutside) {
     const SdfVolume v = convertCloud(cloud, settingsAt(128));
     EXPECT_NEAR(v.info.scale, 1.0, 0.01);
     // hole centre, and a point in the hole's plane between hole and tube
-    const float band = float(v.info.band);
+    const float band = float(v.info.band());
     EXPECT_FLOAT_EQ(valueAt(v, Vec3(0, 0, 0)), band);  // 0.4 from the tube: beyond the band
     EXPECT_GT(valueAt(v, Vec3(0.3, 0.1, 0)), 0.05f);
     // inside the tube, 0.3 deep: the band's inside value
@@ -108,7 +108,7 @@ TEST(Volume, ThinDiskZeroLevelSetSitsEpsFromTheDiskOnBothSides) {
         if (p.norm() <= 1) disk.push_back(p);
     }
     const SdfVolume v = convertCloud(disk, settingsAt(256));
-    const double eps = v.info.eps;
+    const double eps = v.info.eps();
     for (const Vec3 xy : {Vec3(0, 0, 0), Vec3(0.3, 0.2, 0), Vec3(-0.5, 0.4, 0), Vec3(0.1, -0.7, 0)}) {
         for (double side : {1.0, -1.0}) {
             // zero crossing along the normal, by bisection on the trilinear field
@@ -132,7 +132,7 @@ TEST(Volume, FileRoundTripKeepsValuesAndMetadata) {
     const SdfVolume v = convertCloud(fibonacciSphere(5000, 1.0), settingsAt(64));
     writeVolume(dir.file("s.vdb"), v);
     const SdfVolume back = readVolume(dir.file("s.vdb"), true);
-    EXPECT_EQ(back.info.resolution, 64);
+    EXPECT_EQ(back.info.resolution(), 64);
     EXPECT_EQ(back.info.pointsIn, 5000u);
     EXPECT_EQ(back.info.surfacePoints, v.info.surfacePoints);
     EXPECT_EQ(back.surfacePoints.size(), v.surfacePoints.size());
@@ -150,7 +150,7 @@ TEST(Volume, FileRoundTripKeepsValuesAndMetadata) {
     EXPECT_TRUE(plain.cloudPoints.empty());
     EXPECT_TRUE(plain.surfacePoints.empty());
     EXPECT_EQ(plain.info.surfacePoints, v.info.surfacePoints);  // the count is metadata
-    EXPECT_DOUBLE_EQ(back.info.eps, v.info.eps);
+    EXPECT_DOUBLE_EQ(back.info.eps(), v.info.eps());
     EXPECT_EQ(back.grid->activeVoxelCount(), v.grid->activeVoxelCount());
     auto a = v.grid->getConstAccessor();
     auto b = back.grid->getConstAccessor();
@@ -181,7 +181,7 @@ TEST(Volume, PythonOpenVdbReadsTheFile) {
     in >> active >> value >> eps >> resolution;
     EXPECT_EQ(active, v.grid->activeVoxelCount());
     EXPECT_FLOAT_EQ(float(value), v.grid->tree().getValue(probe));
-    EXPECT_DOUBLE_EQ(eps, v.info.eps);
+    EXPECT_DOUBLE_EQ(eps, v.info.eps());
     EXPECT_EQ(resolution, 64);
 }
 

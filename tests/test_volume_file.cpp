@@ -40,7 +40,7 @@ std::vector<std::pair<std::string, std::string>> gridsInFile(const std::string& 
 SdfVolume smallPlant() {
     PlantSettings plant;
     plant.leaves = 2;
-    SampleSettings sampling;  // synth.h's
+    ScanSettings sampling;
     sampling.density = 4000;
     const PointCloud cloud = makePlant(plant)->sample(sampling);
     ConvertSettings s;
@@ -85,10 +85,10 @@ TEST(VolumeFile, PointListsGiveBackExactlyThePointsOfPointGrids) {
     // bit for bit, in the same order
     EXPECT_TRUE(a.cloudPoints == b.cloudPoints);
     EXPECT_TRUE(a.surfacePoints == b.surfacePoints);
-    EXPECT_TRUE(a.cloudPoints == storedPoints(v.cloudPoints, v.info.voxelSize));
+    EXPECT_TRUE(a.cloudPoints == storedPoints(v.cloudPoints, v.info.voxelSize()));
     // and they are the cloud, to the float offsets' rounding
     double worst = 0;
-    PointCloud sorted = storedPoints(v.cloudPoints, v.info.voxelSize), original = v.cloudPoints;
+    PointCloud sorted = storedPoints(v.cloudPoints, v.info.voxelSize()), original = v.cloudPoints;
     auto byX = [](const Vec3& p, const Vec3& q) { return std::tie(p[0], p[1], p[2]) < std::tie(q[0], q[1], q[2]); };
     std::sort(sorted.begin(), sorted.end(), byX);
     std::sort(original.begin(), original.end(), byX);

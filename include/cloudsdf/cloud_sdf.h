@@ -7,6 +7,7 @@
 //     CloudSdf sdf(readCloud("plant.ply"), SdfSettings{});
 //     double f = sdf(Vec3(0.1, 0.2, 0.0));     // normalized units
 //
+#include "cloudsdf/settings.h"
 #include "cloudsdf/cloud.h"
 #include "cloudsdf/filter.h"
 #include "cloudsdf/normalize.h"
@@ -19,35 +20,6 @@
 #include <string>
 
 namespace cloudsdf {
-
-/// How vis(x) of eq. (1) is decided.
-enum class SignMode {
-    Hpr,    ///< the paper's eq. (2): visible from some view
-    Solid,  ///< eq. (2), then closed parts made solid on the band (solid_sign.h) {default}
-};
-/// "hpr" or "solid". @throw ValueError anything else
-SignMode parseSignMode(const std::string& name);
-const char* signModeName(SignMode mode);
-
-struct SdfSettings {
-    bool filter = true;                 ///< statistical outlier removal {on}
-    OutlierFilterSettings filterSettings;
-    bool normalize = true;              ///< fit the unit sphere {on}; off: the
-                                        ///< cloud is taken as already normalized
-    VisibilitySettings visibility;
-    /// vis(x): the paper's HPR alone, or HPR with closed parts made solid
-    /// (docs/parameters.md, "Sign", measures both) {Solid}. Solid acts on
-    /// the sampled band (buildVolume); CloudSdf::sign() is eq. (2) alone.
-    SignMode sign = SignMode::Solid;
-    double eps = 0.02;                  ///< eps of eq. (1), normalized units {0.02}
-    /// dist(x): Point is eq. (3); Plane removes its sparse-sampling
-    /// overestimate near the surface (docs/eval.md measures both) {Plane}
-    DistanceMode distance = DistanceMode::Plane;
-    PlaneDistanceSettings plane;
-    /// Queries reach |x| <= max(sqrt(3), max|p| + queryMargin): the cube
-    /// [-1,1]^3 and a margin around the cloud. Sets the sign-test radius.
-    double queryMargin = 0.25;
-};
 
 struct CloudCounts {
     std::size_t pointsIn = 0;        ///< as read

@@ -30,6 +30,7 @@
 //    scan, outside it by a couple of sigma on a noisy one.
 //  - Steiner: A = V_thin / eps - S_thin / 2 (METHOD.md), with V_thin the
 //    volume between the thin triangles and their moved copies.
+#include "cloudsdf/settings.h"
 #include "cloudsdf/mesh.h"
 
 #include <openvdb/util/NullInterrupter.h>
@@ -43,49 +44,6 @@
 namespace cloudsdf {
 
 struct SdfVolume;
-
-/// How the total area S and volume V of a volume are measured.
-enum class MeasureMethod {
-    Mesh,      ///< sums over the extracted triangles (default: see docs/area.md)
-    LevelSet,  ///< OpenVDB's LevelSetMeasure (smeared Dirac delta, 3 voxels wide)
-};
-
-/// Which estimator gives PartMeasure::leafArea.
-enum class LeafAreaMethod {
-    /// the cloud's thin points times their area per point, from the density
-    /// inside the leaves (default); needs the cloud stored in the volume
-    /// (volumes from older versions and ideal ones: Medial instead)
-    Points,
-    Medial,   ///< the thin surface moved onto the sheet and projected
-    Steiner,  ///< V_thin / eps - S_thin / 2
-};
-
-/// "points", "medial", "steiner"
-const char* leafAreaMethodName(LeafAreaMethod method);
-
-struct MeasureSettings {
-    MeasureMethod method = MeasureMethod::Mesh;
-    LeafAreaMethod leafMethod = LeafAreaMethod::Points;
-    /// A vertex is thick where f along its inward normal drops below
-    /// -(1 + thickDepth) eps: parts whose own half-thickness exceeds
-    /// thickDepth * eps {1}; > 0. Lower values let mis-signed voxels inside
-    /// a leaf's slab (f down to -2 eps) turn leaf surface thick; higher ones
-    /// count more of a thick part's ends (within eps of a cap) as thin.
-    double thickDepth = 1.0;
-    /// Adaptivity of the mesh measured (0 .. 1) {0}.
-    double adaptivity = 0.0;
-    /// Points leaf area: radius of the disks the density is counted in, in
-    /// units of eps {0.5}; > 0.
-    double pointRadius = 0.5;
-    /// Keep the measured mesh and its per-triangle classification in the
-    /// result (AreaMeasure::mesh, thin, medial) {false}.
-    bool keepMesh = false;
-    /// Also the medial estimate (PartMeasure::leafAreaMedial, and
-    /// AreaMeasure::sheetSpread) when another estimator gives the leaf area
-    /// {false}: it costs ~8% of the points estimator's time. (Steiner's is
-    /// always there: it is free.)
-    bool compareEstimators = false;
-};
 
 /// The measures of one part of the model (everything, or one connected
 /// component); units as stated by the AreaMeasure that holds it.

@@ -1,6 +1,7 @@
 #pragma once
 // Stage 7: triangle meshes of the zero level set (OpenVDB volumeToMesh), and
 // mesh files (own readers, OpenMesh writers).
+#include "cloudsdf/settings.h"
 #include "cloudsdf/cloud.h"
 
 #include <array>
@@ -15,12 +16,6 @@ struct SdfVolume;
 struct TriangleMesh {
     std::vector<Vec3> vertices;              ///< #V positions
     std::vector<std::array<int, 3>> triangles; ///< #F vertex indices, outward (counter-clockwise seen from outside)
-};
-
-struct MeshSettings {
-    double iso = 0.0;         ///< level to extract, normalized units {0}
-    double adaptivity = 0.0;  ///< OpenVDB's adaptivity, 0 .. 1 {0}
-    bool normalized = false;  ///< keep unit-sphere coordinates {false: cloud units}
 };
 
 /// The iso-surface of the volume's "sdf" grid as triangles (quads split),

@@ -30,6 +30,7 @@
 //     PlaneDistance dist(sdf.surfacePoints());     // normalized units
 //     double d = dist(x);                          // >= 0, thread-safe
 //
+#include "cloudsdf/settings.h"
 #include "cloudsdf/cloud.h"
 
 #include <cstdint>
@@ -38,28 +39,6 @@
 #include <vector>
 
 namespace cloudsdf {
-
-/// Which dist(x) the cloud SDF uses.
-enum class DistanceMode {
-    Point,  ///< eq. (3) of the paper: distance to the nearest surface point
-    Plane,  ///< PlaneDistance: local tangent planes near the cloud {default}
-};
-
-/// "point" or "plane". @throw ValueError anything else
-DistanceMode parseDistanceMode(const std::string& name);
-const char* distanceModeName(DistanceMode mode);
-
-struct PlaneDistanceSettings {
-    int normalNeighbors = 10;  ///< k of the PCA plane fit (and of the spacing) {10}; >= 3
-    int queryNeighbors = 6;    ///< planes blended per query {6}; >= 1
-    /// Width of the Gaussian weights, in units of h {0.5}; > 0.
-    double weightWidth = 0.5;
-    /// Blend to eq. (3) between d0 = blendStart * h {1.5} and blendEnd * h {3};
-    /// 0 <= blendStart < blendEnd.
-    double blendStart = 1.5;
-    double blendEnd = 3.0;
-    double cover = 1.0;
-};
 
 /// dist(x) over a fixed point set with local tangent planes. Thread-safe.
 class PlaneDistance {

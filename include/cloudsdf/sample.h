@@ -25,6 +25,7 @@
 // thread count and from run to run (the Gaussian uses libm's log/cos/sin, so
 // another C library could differ in the last bit); copy 0 of K equals the
 // unrotated sample.
+#include "cloudsdf/settings.h"
 #include "cloudsdf/cloud.h"
 #include "cloudsdf/mesh.h"
 #include "cloudsdf/volume.h"
@@ -42,24 +43,6 @@ namespace cloudsdf {
 constexpr std::size_t kSampleChunk = 8192;
 /// Largest accepted sample count (4 GB of output per 2.7e8; 1e9 is absurd).
 constexpr std::uint64_t kMaxSampleCount = 1000000000ull;
-
-struct SampleSettings {
-    std::uint64_t count = 500000;   ///< N, all samples {500000}; 1 .. kMaxSampleCount
-    double nearFraction = 0.94;     ///< share near the zero level set {47/50}; 0 .. 1
-    double variance = 0.005;        ///< first perturbation's variance, normalized units^2 {0.005}
-    double variance2 = 0.0005;      ///< second perturbation's variance {0.0005}
-    std::uint64_t seed = 0;         ///< RNG seed {0}
-    /// Points in the SurfaceSamples .ply {30000, the default of DeepSDF's
-    /// SampleVisibleMeshSurface}; >= 1.
-    std::uint64_t surfaceCount = 30000;
-
-    /// round(count * nearFraction): near-surface samples (two per surface
-    /// point; an odd count leaves the last point with one).
-    std::uint64_t nearCount() const;
-    /// @throw ValueError count 0 or > kMaxSampleCount, nearFraction outside
-    ///        [0,1], a variance negative or not finite, surfaceCount 0
-    void validate() const;
-};
 
 /// DeepSDF's arrays: rows of x y z sdf, normalized units, row-major float32.
 struct SdfSamples {

@@ -6,9 +6,9 @@
 // visibility and a continuous surface) is built for tests.
 //
 //     auto plant = makePlant(PlantSettings{});          // cloud units
-//     PointCloud cloud = plant->sample(SampleSettings{}); // 1e5 points per unit area
+//     PointCloud cloud = plant->sample(ScanSettings{}); // 1e5 points per unit area
 //     ShapeTruth truth = plant->truth();                  // truth.leafArea, ...
-//     writeTruth("plant.json", truth, SampleSettings{}, cloud.size());
+//     writeTruth("plant.json", truth, ScanSettings{}, cloud.size());
 //
 // Units: every length is in the shape's own ("cloud") units. The default
 // sizes fit the cube [-1,1]^3, so that cloud units and normalized units are
@@ -28,7 +28,8 @@
 
 namespace cloudsdf {
 
-struct SampleSettings {
+/// How a synthetic scan samples a shape's surface.
+struct ScanSettings {
     double density = 1e5;     ///< points per unit area of surface, cloud units {1e5}; > 0
     double noise = 0.0;       ///< std. dev. of isotropic Gaussian noise, cloud units {0}; >= 0
     std::uint64_t seed = 0;   ///< same seed and settings, same points on every platform {0}
@@ -59,7 +60,7 @@ public:
     /// area) of them per part, plus noise; a sheet is sampled once (both of
     /// its sides are the same points). Deterministic in `settings.seed`.
     /// @throw ValueError density <= 0 or noise < 0, or more than 5e7 points
-    virtual PointCloud sample(const SampleSettings& settings) const = 0;
+    virtual PointCloud sample(const ScanSettings& settings) const = 0;
     /// Signed distance (inside negative) for closed shapes, unsigned distance
     /// for sheets, cloud units. The plant's is exact for the stalk and the
     /// distance to a fine triangulation of the leaves (sheetMesh(); its
@@ -126,7 +127,7 @@ SdfVolume distanceVolume(const Shape& shape, double eps, const VolumeSettings& s
 /// "closed", "points", "density", "noise", "seed", and for the plant
 /// "leaf_areas", "leaf_area", "stalk_area", "stalk_volume", "stalk_radius",
 /// "leaves"}; all lengths in cloud units. @throw IoError
-void writeTruth(const std::string& path, const ShapeTruth& truth, const SampleSettings& sampling,
+void writeTruth(const std::string& path, const ShapeTruth& truth, const ScanSettings& sampling,
                 std::size_t points);
 
 }  // namespace cloudsdf

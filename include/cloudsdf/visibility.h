@@ -11,6 +11,7 @@
 //     ViewHull hull(flippedCloud, view, radius);         // Qhull, once per view
 //     bool seen = hull.sees(x);                          // ~O(1) per query
 //
+#include "cloudsdf/settings.h"
 #include "cloudsdf/cloud.h"
 
 #include <openvdb/util/NullInterrupter.h>
@@ -20,18 +21,6 @@
 #include <vector>
 
 namespace cloudsdf {
-
-/// How a view's convex hull is computed. Both give the same hull, up to
-/// points within rounding distance of a facet (docs/performance.md).
-enum class HullAlgorithm {
-    /// The lower hull of the points lifted from C (src/lower_hull.h): exact
-    /// integer predicates, several times faster than Qhull where most
-    /// points are hull vertices (clouds sampled from meshes) {default}
-    Lifted,
-    /// Qhull (Qt Qc), the reference; also the fallback of Lifted on
-    /// degenerate input
-    Qhull,
-};
 
 /// The HPR hull of one view, built once and queried millions of times.
 ///
@@ -123,23 +112,6 @@ private:
     // per cell: |y|^2 below this is inside the hull without a facet test
     // (-1 where the cell is not wholly inside the projected far facets)
     std::vector<double> cellInner2_;
-};
-
-struct VisibilitySettings {
-    int views = 50;            ///< k, viewpoints on a Fibonacci sphere {50}
-    double viewRadius = 2.0;   ///< radius of that sphere, normalized units {2}
-    /// Sign-test radius: R = 10^gammaSign * (largest |x - C| over the region
-    /// that will be queried). See docs/parameters.md for the measurement. {1}
-    double gammaSign = 1.0;
-    /// Surface-selection radius: R = 10^gammaSurface * max |p - C| over the
-    /// cloud. See docs/parameters.md. {1.5}
-    double gammaSurface = 1.5;
-    /// Bytes the k sign hulls may hold together {0: half the physical
-    /// memory}. Beyond it the model throws instead of exhausting memory:
-    /// on a noise-free sheet every point is a hull vertex from every view.
-    double memoryBudget = 0;
-    /// How each view's hull is computed {Lifted}
-    HullAlgorithm hull = HullAlgorithm::Lifted;
 };
 
 /// The k sign hulls of eq. (2) and the surface subset P_s (METHOD.md, 5).

@@ -11,6 +11,7 @@
 //     SdfVolume v = convertCloud(readCloud("plant.ply"), ConvertSettings{});
 //     writeVolume("plant.vdb", v);
 //
+#include "cloudsdf/settings.h"
 #include "cloudsdf/cloud_sdf.h"
 
 #include <openvdb/openvdb.h>
@@ -19,44 +20,30 @@
 
 namespace cloudsdf {
 
-struct VolumeSettings {
-    int resolution = 256;   ///< voxels across [-1,1] {256}; 8 .. 4096
-    /// Half-width of the band of active voxels in normalized units; <= 0
-    /// selects the default 0.1 + eps + 2 voxels (DeepSDF clamps |sdf| to 0.1).
-    double band = 0;
-};
-
-struct ConvertSettings {
-    SdfSettings sdf;
-    VolumeSettings volume;
-};
-
-/// Everything needed to reproduce the volume and undo its normalization;
-/// stored as metadata of the "sdf" grid.
+/// How a volume was made and what came of it, stored as metadata of the
+/// "sdf" grid (writeInfo / readInfo, the one serializer: docs/volume-format.md
+/// lists the keys).
 struct VolumeInfo {
-    Vec3 offset = Vec3::Zero();   ///< normalized = (x + offset) * scale
+    /// Every setting the conversion used, as used: `settings.volume.band` is
+    /// the band itself (never the 0 that asks for the default), and
+    /// `settings.sdf.queryMargin` the margin after convertCloud widened it
+    /// for the band.
+    ConvertSettings settings;
+    Vec3 offset = Vec3::Zero();   ///< normalization: normalized = (x + offset) * scale
     double scale = 1.0;
-    double eps = 0.02;
-    std::string distance = "plane";  ///< dist(x) mode: "point" (eq. 3) or "plane"
-    std::string sign = "solid";      ///< vis(x): "hpr" (eq. 2) or "solid"; older files: "hpr"
+    double hprRadiusSign = 0, hprRadiusSurface = 0;  ///< largest R over the views
     double signWall = 0;             ///< solid: the wall half-thickness (solid_sign.h)
     std::uint64_t signEnclosedVoxels = 0;  ///< solid: voxels found enclosed and made inside
     std::uint64_t signWallVoxelsChanged = 0;  ///< solid: voxels under the surface re-signed
-    int views = 50;
-    double viewRadius = 2.0;
-    double gammaSign = 1.0, gammaSurface = 2.0;
-    double hprRadiusSign = 0, hprRadiusSurface = 0;  ///< largest R over the views
-    int resolution = 256;
-    double voxelSize = 2.0 / 256;
-    double band = 0;
-    bool filtered = true;
-    int filterNeighbors = 50;
-    double filterStddev = 1.0;
-    bool normalized = true;
     std::uint64_t pointsIn = 0, pointsFiltered = 0, surfacePoints = 0;
     std::uint64_t activeVoxels = 0;
     std::string source;
     std::string version = CLOUDSDF_VERSION;
+
+    double eps() const { return settings.sdf.eps; }
+    int resolution() const { return settings.volume.resolution; }
+    double voxelSize() const { return 2.0 / settings.volume.resolution; }
+    double band() const { return settings.volume.band; }
 };
 
 struct SdfVolume {

@@ -21,7 +21,7 @@ int main(int argc, char** argv) {
     s.sdf.visibility.views = 16;
     const cloudsdf::SdfVolume v = cloudsdf::convertCloud(cloud, s);
     // normalized: the sphere fills the unit sphere, so f(x) = |x| - 1 - eps
-    const double eps = v.info.eps, voxel = v.info.voxelSize;
+    const double eps = v.info.eps(), voxel = v.info.voxelSize();
     cloudsdf::SdfSampler sampler(v);
     int bad = 0;
     for (double x : {0.85, 0.95, 1.05}) {  // inside the band (0.1 + eps + 2 voxels)

@@ -2,13 +2,12 @@
 // cloud SDF of area-uniform samples against the mesh's true SDF, per density
 // and eps. Prints a table (or JSON), writes a CSV and a plot.
 #include "command.h"
+#include "options.h"
 #include "progress.h"
 
 #include <cloudsdf/atomic_file.h>
 #include <cloudsdf/error.h>
 #include <cloudsdf/eval.h>
-
-#include <tbb/global_control.h>
 
 #include <cstdio>
 #include <memory>
@@ -27,9 +26,7 @@ struct EvalOptions {
 };
 
 int runEval(const EvalOptions& o) {
-    std::unique_ptr<tbb::global_control> limit;
-    if (o.threads > 0)
-        limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, o.threads);
+    const auto limit = limitThreads(o.threads);
     EvalSettings s = o.settings;
     s.densities = o.densities;
     s.eps = o.eps;
@@ -83,17 +80,11 @@ std::function<int()> setupEval(CLI::App& app) {
     app.add_option("--plot", o->plot, "write a PNG of surface error against density");
     app.add_flag("--json", o->json, "print JSON instead of the table");
     app.add_option("--seed", s.seed, "sampling seed")->capture_default_str();
-    app.add_option("--views", s.sdf.visibility.views, "viewpoints on a sphere of radius 2")
-        ->capture_default_str()->check(CLI::Range(1, 10000));
-    app.add_option("--gamma-sign", s.sdf.visibility.gammaSign, "sign-test HPR radius exponent")
-        ->capture_default_str()->check(CLI::Range(0.0, 6.0));
-    app.add_option("--gamma-surface", s.sdf.visibility.gammaSurface, "surface-selection HPR radius exponent")
-        ->capture_default_str()->check(CLI::Range(0.0, 6.0));
+    bindVisibility(app, s.sdf.visibility);
     app.add_option("--chamfer-resolution", s.chamferResolution,
                    "voxels across [-1,1] for the cloud's zero set (0: skip the Chamfer distance)")
         ->capture_default_str();
-    app.add_option("--threads", o->threads, "worker threads (0: all cores)")
-        ->capture_default_str()->check(CLI::Range(0, 1024));
+    bindThreads(app, o->threads);
     app.add_flag("-q,--quiet", o->quiet, "no progress or phase reports on stderr");
     return [o] { return runEval(*o); };
 }

@@ -10,13 +10,13 @@
 // (their temporaries removed), exit 128 + signal; a rerun resumes.
 // Cloud lookup: see findCloud in include/cloudsdf/preprocess.h.
 #include "command.h"
+#include "options.h"
 #include "progress.h"
 
 #include <cloudsdf/atomic_file.h>
 #include <cloudsdf/error.h>
 #include <cloudsdf/preprocess.h>
 
-#include <tbb/global_control.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -29,10 +29,11 @@ namespace {
 
 struct PreprocessOptions {
     PreprocessSettings settings;
+    ConvertOptions convert;
     std::string shard;
     int shards = 0;
     std::string writeSplit;
-    bool list = false, quiet = false, noFilter = false;
+    bool list = false, quiet = false;
 };
 
 /// Only the interrupt flag: shapes run in parallel, so OpenVDB-style live
@@ -53,15 +54,12 @@ const char* statusWord(ShapeOutcome::Status s) {
 
 int runPreprocess(PreprocessOptions& o) {
     PreprocessSettings& s = o.settings;
-    s.convert.sdf.filter = !o.noFilter;
+    s.convert = o.convert.resolved();
     if (o.shards > 0 && o.shard.empty()) throw ValueError("--shards N goes with --shard slurm");
     std::string shardNote;
     if (!o.shard.empty()) s.shard = parseShard(o.shard, o.shards, &shardNote);
     if (!shardNote.empty()) std::fprintf(stderr, "note: %s\n", shardNote.c_str());
-    std::unique_ptr<tbb::global_control> limit;
-    if (s.threads > 0)
-        limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                      s.threads);
+    const auto limit = limitThreads(s.threads);
 
     if (!o.writeSplit.empty()) checkOutputs({s.split}, {o.writeSplit});  // before any work
     if (o.list) {  // the shard's shapes and the clouds they would use
@@ -134,9 +132,7 @@ std::function<int()> setupPreprocess(CLI::App& app) {
                    "dataset folder name in the output (default: the split's dataset key)");
     app.add_option("--jobs", s.jobs, "shapes converted at once")->capture_default_str()
         ->check(CLI::Range(1, 1024));
-    app.add_option("--threads", s.threads,
-                   "threads in all (0: every core), shared among the jobs")
-        ->capture_default_str()->check(CLI::Range(0, 4096));
+    bindThreads(app, s.threads, "threads in all (0: every core), shared among the jobs");
     app.add_option("--shard", o->shard,
                    "i/n: only shapes k with k mod n == i of the sorted list; 'slurm': from the "
                    "array job, i = (SLURM_ARRAY_TASK_ID - MIN) / STEP of n = (MAX - MIN) / STEP + 1 "
@@ -149,17 +145,7 @@ std::function<int()> setupPreprocess(CLI::App& app) {
     app.add_flag("--list", o->list, "print this shard's shapes and their clouds, do nothing else");
     app.add_option("--write-split", o->writeSplit,
                    "also write the split of the output names (with _rotNN under --rotations)");
-    // conversion
-    app.add_option("--resolution", s.convert.volume.resolution, "voxels across [-1,1]")
-        ->capture_default_str()->check(CLI::Range(8, 4096));
-    app.add_option("--eps", s.convert.sdf.eps, "eps of f = vis*dist - eps, normalized units")
-        ->capture_default_str()->check(CLI::Range(0.0, 0.5));
-    app.add_option("--views", s.convert.sdf.visibility.views, "viewpoints on a sphere of radius 2")
-        ->capture_default_str()->check(CLI::Range(1, 10000));
-    app.add_option("--band", s.convert.volume.band,
-                   "half-width of the band, normalized units (0: 0.1 + eps + 2 voxels)")
-        ->capture_default_str()->check(CLI::Range(0.0, 2.0));
-    app.add_flag("--no-filter", o->noFilter, "skip statistical outlier removal");
+    bindConvert(app, o->convert);  // every option of `convert`
     // sampling
     SampleSettings& m = s.sample;
     app.add_option("--count", m.count, "samples per shape (DeepSDF: 500000)")->capture_default_str();

@@ -8,14 +8,13 @@
 // The NormalizationParameters .npz and the SurfaceSamples .ply are written
 // only when their paths are given (`preprocess` writes DeepSDF's whole tree).
 #include "command.h"
+#include "options.h"
 #include "progress.h"
 
 #include <cloudsdf/atomic_file.h>
 #include <cloudsdf/error.h>
 #include <cloudsdf/sample.h>
 #include <cloudsdf/volume.h>
-
-#include <tbb/global_control.h>
 
 #include <cstdio>
 #include <memory>
@@ -33,10 +32,7 @@ struct SampleOptions {
 };
 
 int runSample(const SampleOptions& o) {
-    std::unique_ptr<tbb::global_control> limit;
-    if (o.threads > 0)
-        limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                      o.threads);
+    const auto limit = limitThreads(o.threads);
     o.settings.validate();  // before any work
     checkOutputs({o.input}, {o.files.samples, o.files.normalization, o.files.surface});
     Progress progress(o.quiet);
@@ -88,8 +84,7 @@ std::function<int()> setupSample(CLI::App& app) {
     app.add_option("--rotations", o->rotations,
                    "K copies rotated about z by 2 pi j / K, written as <stem>_rotNN<ext>")
         ->capture_default_str()->check(CLI::Range(1, 1000));
-    app.add_option("--threads", o->threads, "worker threads (0: all cores)")
-        ->capture_default_str()->check(CLI::Range(0, 1024));
+    bindThreads(app, o->threads);
     app.add_flag("-q,--quiet", o->quiet, "no progress or phase reports on stderr");
     return [o] { return runSample(*o); };
 }

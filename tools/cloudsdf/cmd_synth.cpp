@@ -20,7 +20,7 @@ namespace {
 
 struct SynthOptions {
     std::string shape, output, truth;
-    SampleSettings sampling;
+    ScanSettings sampling;
     PlantSettings plant;
     double radius = 0.8, majorRadius = 0.6, minorRadius = 0.2;
     std::vector<double> halfExtents{0.6, 0.4, 0.3};
