@@ -2,8 +2,9 @@ cmake_minimum_required(VERSION 3.18)
 project(cloudsdf VERSION 0.1.0 LANGUAGES C CXX)
 
 # Point cloud -> signed distance volume (Nelson & Papanikolopoulos, IROS 2020).
-# Layout: the library `cloudsdf` (src/, include/cloudsdf/), one unit per
-# pipeline stage; the CLI `cloudsdf` (tools/cloudsdf/, one file per
+# Layout: the library `cloudsdf` (include/cloudsdf/ public, one header per
+# stage; src/core/ the pipeline, src/studies/ what is built on it, src/detail/
+# private headers); the CLI `cloudsdf` (tools/cloudsdf/, one file per
 # subcommand); benchmarks (tools/bench/); tests (tests/, one file per stage).
 
 set(CMAKE_CXX_STANDARD 17)
@@ -46,43 +47,66 @@ find_package(nlohmann_json REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 find_package(PNG REQUIRED)
-# PCL is heavy: only the units under src/pcl/ see its headers.
 # Debian's VTK (pulled in by PCL's io module) names MPI::MPI_C in its targets.
 find_package(MPI QUIET COMPONENTS C)
 find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree filters io)
 
-# --- PCL-facing units (statistical outlier removal, PCD reading) -----------
-file(GLOB CLOUDSDF_PCL_SOURCES CONFIGURE_DEPENDS src/pcl/*.cpp)
+# --- the library: two layers ------------------------------------------------
+# src/core/     the pipeline: read, filter, normalize, views, visibility,
+#               distance, volume, mesh, sample, measure, render, files
+# src/studies/  what is built on it: the paper's evaluation (eval), mesh SDFs
+#               (mesh_sdf), synthetic shapes (synth), DeepSDF's preprocess
+# src/detail/   private headers (namespace cloudsdf::detail), seen by src/
+#               only: nothing outside the library includes them
+# Public headers: include/cloudsdf/, one per stage. Each layer is an object
+# library that names what it uses; both are compiled once, position-
+# independent (the Python module links them), into the static libcloudsdf.a
+# that the CLI, benchmarks and tests link, and the shared libcloudsdf.so that
+# `cmake --install` installs as cloudsdf::cloudsdf (its PCL, Qhull, OpenMesh,
+# libzip and libpng stay private to it).
+include(GNUInstallDirs)
+function(cloudsdf_public_usage target)
+  target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_definitions(${target} PUBLIC CLOUDSDF_VERSION="${PROJECT_VERSION}" _USE_MATH_DEFINES)
+  target_link_libraries(${target} PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen)
+endfunction()
+function(cloudsdf_layer target)
+  add_library(${target} OBJECT ${ARGN})
+  cloudsdf_public_usage(${target})
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
+endfunction()
+
+# PCL is heavy: only the units under src/core/pcl/ see its headers.
+file(GLOB CLOUDSDF_PCL_SOURCES CONFIGURE_DEPENDS src/core/pcl/*.cpp)
 add_library(cloudsdf_pcl OBJECT ${CLOUDSDF_PCL_SOURCES})
 set_target_properties(cloudsdf_pcl PROPERTIES LINKER_LANGUAGE CXX POSITION_INDEPENDENT_CODE ON)
 target_include_directories(cloudsdf_pcl PRIVATE include ${PCL_INCLUDE_DIRS})
 target_compile_definitions(cloudsdf_pcl PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(cloudsdf_pcl PRIVATE Eigen3::Eigen)
 
-# --- the library -----------------------------------------------------------
-# Compiled once, position-independent (the Python module links it), into the
-# static libcloudsdf.a that the CLI, benchmarks and tests link, and the shared
-# libcloudsdf.so that `cmake --install` installs as cloudsdf::cloudsdf (its
-# PCL, Qhull, OpenMesh, libzip and libpng stay private to it).
-include(GNUInstallDirs)
-file(GLOB CLOUDSDF_SOURCES CONFIGURE_DEPENDS src/*.cpp)
+file(GLOB CLOUDSDF_CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp)
+cloudsdf_layer(cloudsdf_core ${CLOUDSDF_CORE_SOURCES})
+target_link_libraries(cloudsdf_core PRIVATE Qhull::qhull_r OpenMeshCore nlohmann_json::nlohmann_json
+                      PkgConfig::LIBZIP PNG::PNG)
+
+file(GLOB CLOUDSDF_STUDIES_SOURCES CONFIGURE_DEPENDS src/studies/*.cpp)
+cloudsdf_layer(cloudsdf_studies ${CLOUDSDF_STUDIES_SOURCES})
+target_link_libraries(cloudsdf_studies PRIVATE nlohmann_json::nlohmann_json)
+
+set(CLOUDSDF_OBJECTS $<TARGET_OBJECTS:cloudsdf_core> $<TARGET_OBJECTS:cloudsdf_pcl>
+    $<TARGET_OBJECTS:cloudsdf_studies>)
 function(cloudsdf_library_usage target)
-  target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
-                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-  target_compile_definitions(${target} PUBLIC CLOUDSDF_VERSION="${PROJECT_VERSION}" _USE_MATH_DEFINES)
+  cloudsdf_public_usage(${target})
   target_link_libraries(${target}
-    PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen
     PRIVATE Qhull::qhull_r OpenMeshCore nlohmann_json::nlohmann_json
             PkgConfig::LIBZIP PNG::PNG ${PCL_LIBRARIES})
 endfunction()
-add_library(cloudsdf_objects OBJECT ${CLOUDSDF_SOURCES})
-cloudsdf_library_usage(cloudsdf_objects)
-# (PCL's Qt targets already compiled it with -fPIC: the code is unchanged.)
-set_target_properties(cloudsdf_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_compile_options(cloudsdf_objects PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
-add_library(cloudsdf STATIC $<TARGET_OBJECTS:cloudsdf_objects> $<TARGET_OBJECTS:cloudsdf_pcl>)
+add_library(cloudsdf STATIC ${CLOUDSDF_OBJECTS})
 cloudsdf_library_usage(cloudsdf)
-add_library(cloudsdf_shared SHARED $<TARGET_OBJECTS:cloudsdf_objects> $<TARGET_OBJECTS:cloudsdf_pcl>)
+add_library(cloudsdf_shared SHARED ${CLOUDSDF_OBJECTS})
 cloudsdf_library_usage(cloudsdf_shared)
 set_target_properties(cloudsdf_shared PROPERTIES OUTPUT_NAME cloudsdf EXPORT_NAME cloudsdf
                       VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})

@@ -14,6 +14,7 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <cloudsdf/cloud_sdf.h>
 #include <cloudsdf/error.h>
 #include <cloudsdf/io.h>
 #include <cloudsdf/measure.h>

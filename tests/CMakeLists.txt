@@ -12,7 +12,8 @@ foreach(src ${CLOUDSDF_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src} support.cpp)
   target_link_libraries(${name} PRIVATE cloudsdf GTest::gtest_main nlohmann_json::nlohmann_json)
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # src/ too: a few tests check private parts (detail/cell_grid.h) directly
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
   target_compile_definitions(${name} PRIVATE
     CLOUDSDF_SHARED_DATA="${CLOUDSDF_SHARED_DATA}"
     CLOUDSDF_CLI="$<TARGET_FILE:cloudsdf_cli>"

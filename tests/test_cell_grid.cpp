@@ -1,8 +1,8 @@
 // The short-reach point search of the leaf area and the sheet normals
-// (src/cell_grid.h) against brute force: the same points, the same squared
+// (src/detail/cell_grid.h) against brute force: the same points, the same squared
 // distances, for reaches from a fraction of a cell to the whole cloud, for
 // queries inside and far outside it, and for degenerate clouds.
-#include "../src/cell_grid.h"
+#include "detail/cell_grid.h"
 
 #include <gtest/gtest.h>
 
@@ -10,6 +10,7 @@
 #include <random>
 
 using namespace cloudsdf;
+using namespace cloudsdf::detail;
 
 namespace {
 

@@ -112,7 +112,7 @@ TEST(Render, PngRoundTripAndIndependentReader) {
     ScratchDir dir;
     Image im(37, 23, 38, 42, 50);
     for (int x = 0; x < 37; ++x) im.set(x, 5, 255, 0, x * 7);
-    drawText(im, 1, 10, "AB%1", 1, 255, 255, 255);
+    for (int k = 0; k < 9; ++k) im.set(1 + 3 * k, 10 + k, 255, 255, 255);
     writePng(dir.file("a.png"), im);
     const Image back = readPng(dir.file("a.png"));
     EXPECT_EQ(back.width, 37);

@@ -2,6 +2,7 @@
 // .vdb file read back by OpenVDB and by Debian's python3-openvdb.
 #include "support.h"
 
+#include <cloudsdf/cloud_sdf.h>
 #include <cloudsdf/error.h>
 #include <cloudsdf/views.h>
 #include <cloudsdf/volume.h>

@@ -163,3 +163,66 @@ TEST(VolumeFile, AMalformedPointListIsAnInputError) {
         EXPECT_NE(std::string(e.what()).find("bad.vdb"), std::string::npos) << e.what();
     }
 }
+
+// What a volume stores of how it was made is every setting it was made with
+// (issue 13): each field of ConvertSettings written with a value other than
+// its default comes back, through a file, as written.
+TEST(VolumeInfoFile, EverySettingComesBackThroughTheFile) {
+    ScratchDir dir;
+    const PointCloud cloud = readCloud(std::string(CLOUDSDF_TEST_SOURCE_DIR) + "/data/legacy/plant2.ply");
+    ConvertSettings s;
+    s.volume.resolution = 40;
+    s.volume.band = 0.19;
+    s.sdf.eps = 0.03;
+    s.sdf.sign = SignMode::Hpr;
+    s.sdf.distance = DistanceMode::Point;
+    s.sdf.filter = false;
+    s.sdf.filterSettings.neighbors = 7;
+    s.sdf.filterSettings.stddevMultiplier = 2.5;
+    s.sdf.visibility.views = 9;
+    s.sdf.visibility.gammaSign = 0.75;
+    s.sdf.visibility.gammaSurface = 1.25;
+    s.sdf.plane.normalNeighbors = 12;
+    s.sdf.plane.queryNeighbors = 5;
+    s.sdf.plane.weightWidth = 0.6;
+    s.sdf.plane.blendStart = 1.25;
+    s.sdf.plane.blendEnd = 2.75;
+    s.sdf.plane.cover = 0.9;
+    s.sdf.queryMargin = 0.5;  // wider than the band needs: kept as given
+    SdfVolume v = convertCloud(cloud, s);
+    writeVolume(dir.file("v.vdb"), v);
+    const ConvertSettings r = readVolume(dir.file("v.vdb")).info.settings;
+    EXPECT_EQ(r.volume.resolution, 40);
+    EXPECT_EQ(r.volume.band, 0.19);
+    EXPECT_EQ(r.sdf.eps, 0.03);
+    EXPECT_EQ(r.sdf.sign, SignMode::Hpr);
+    EXPECT_EQ(r.sdf.distance, DistanceMode::Point);
+    EXPECT_FALSE(r.sdf.filter);
+    EXPECT_EQ(r.sdf.filterSettings.neighbors, 7);
+    EXPECT_EQ(r.sdf.filterSettings.stddevMultiplier, 2.5);
+    EXPECT_EQ(r.sdf.visibility.views, 9);
+    EXPECT_EQ(r.sdf.visibility.gammaSign, 0.75);
+    EXPECT_EQ(r.sdf.visibility.gammaSurface, 1.25);
+    EXPECT_EQ(r.sdf.plane.normalNeighbors, 12);
+    EXPECT_EQ(r.sdf.plane.queryNeighbors, 5);
+    EXPECT_EQ(r.sdf.plane.weightWidth, 0.6);
+    EXPECT_EQ(r.sdf.plane.blendStart, 1.25);
+    EXPECT_EQ(r.sdf.plane.blendEnd, 2.75);
+    EXPECT_EQ(r.sdf.plane.cover, 0.9);
+    EXPECT_EQ(r.sdf.queryMargin, 0.5);
+    EXPECT_TRUE(r.sdf.normalize);
+}
+
+// A volume of 0.1.0 has none of the keys added since: they read as today's
+// defaults, and the ones it has as it wrote them.
+TEST(VolumeInfoFile, AVolumeOfVersion010ReadsTheDefaultsOfLaterKeys) {
+    const VolumeInfo i = readVolume(kLegacy).info;
+    const SdfSettings d;
+    EXPECT_EQ(i.settings.sdf.plane.normalNeighbors, d.plane.normalNeighbors);
+    EXPECT_EQ(i.settings.sdf.plane.blendEnd, d.plane.blendEnd);
+    EXPECT_EQ(i.settings.sdf.queryMargin, d.queryMargin);
+    EXPECT_EQ(i.settings.sdf.sign, SignMode::Solid);
+    EXPECT_EQ(i.resolution(), 32);
+    EXPECT_EQ(i.settings.sdf.visibility.views, 12);
+    EXPECT_NEAR(i.band(), 0.08, 1e-12);
+}

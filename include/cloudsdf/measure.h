@@ -20,7 +20,7 @@
 //    thin parts of 1 / rho, with rho measured in disks that lie wholly on a
 //    leaf (away from its edge points and from thick parts) and carried to
 //    the points near the edges. Needs the cloud, which convert stores in the
-//    volume; src/point_area.h.
+//    volume; src/detail/point_area.h.
 //  - Medial: move every thin vertex v by eps (+ f(v)) against its normal,
 //    onto the sheet (the surface is the eps-offset of the sheet, so that is
 //    the sheet point nearest v); the slab's two sides then both cover the

@@ -4,6 +4,8 @@
 #include "cloudsdf/settings.h"
 #include "cloudsdf/cloud.h"
 
+#include <openvdb/openvdb.h>
+
 #include <array>
 #include <string>
 #include <vector>
@@ -18,8 +20,15 @@ struct TriangleMesh {
     std::vector<std::array<int, 3>> triangles; ///< #F vertex indices, outward (counter-clockwise seen from outside)
 };
 
-/// The iso-surface of the volume's "sdf" grid as triangles (quads split),
-/// closed and outward-oriented.
+/// The iso-surface of any level-set grid (inside negative) as triangles in
+/// the grid's world coordinates: quads split along the shorter diagonal,
+/// outward-oriented, degenerate triangles dropped; empty where the grid has
+/// no surface at `iso`. What extractMesh, eval and measure all mesh with.
+/// @throw ValueError adaptivity outside [0, 1]
+TriangleMesh meshLevelSet(const openvdb::FloatGrid& grid, double iso = 0.0, double adaptivity = 0.0);
+
+/// The iso-surface of the volume's "sdf" grid (meshLevelSet), in cloud units
+/// unless settings.normalized; closed and outward-oriented.
 /// @throw InputError the volume has no surface at that level; ValueError
 TriangleMesh extractMesh(const SdfVolume& volume, const MeshSettings& settings = {});
 

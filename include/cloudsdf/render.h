@@ -86,13 +86,4 @@ Image renderFile(const std::string& input, const std::string& outputPng,
                  const RenderSettings& settings,
                  openvdb::util::NullInterrupter* interrupter = nullptr);
 
-/// Draw text with the built-in 5x7 bitmap font (upper-case letters, digits,
-/// and . , : ; % = + - / ( ) < > ^ _ [ ] *; lower case is drawn as upper
-/// case), top-left corner at (x, y), each font pixel `scale` pixels wide.
-/// `vertical` draws bottom-to-top (for a y-axis label).
-void drawText(Image& image, int x, int y, const std::string& text, int scale,
-              std::uint8_t r, std::uint8_t g, std::uint8_t b, bool vertical = false);
-/// Width in pixels of `text` drawn at `scale`.
-int textWidth(const std::string& text, int scale);
-
 }  // namespace cloudsdf

@@ -33,7 +33,7 @@ struct OutlierFilterSettings {
 /// How a view's convex hull is computed. Both give the same hull, up to
 /// points within rounding distance of a facet (docs/performance.md).
 enum class HullAlgorithm {
-    /// The lower hull of the points lifted from C (src/lower_hull.h): exact
+    /// The lower hull of the points lifted from C (src/detail/lower_hull.h): exact
     /// integer predicates, several times faster than Qhull where most
     /// points are hull vertices (clouds sampled from meshes) {default}
     Lifted,

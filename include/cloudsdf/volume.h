@@ -11,14 +11,18 @@
 //     SdfVolume v = convertCloud(readCloud("plant.ply"), ConvertSettings{});
 //     writeVolume("plant.vdb", v);
 //
+#include "cloudsdf/cloud.h"
 #include "cloudsdf/settings.h"
-#include "cloudsdf/cloud_sdf.h"
 
 #include <openvdb/openvdb.h>
+#include <openvdb/util/NullInterrupter.h>
 
 #include <string>
+#include <vector>
 
 namespace cloudsdf {
+
+class CloudSdf;  // cloud_sdf.h: what buildVolume samples
 
 /// How a volume was made and what came of it, stored as metadata of the
 /// "sdf" grid (writeInfo / readInfo, the one serializer: docs/volume-format.md
@@ -56,6 +60,13 @@ struct SdfVolume {
     /// it was stored.
     PointCloud cloudPoints;
 };
+
+/// The 8^3 leaves a band of half-width `reach` around `points` (normalized
+/// units) touches on a grid with `transform`: every leaf within reach of a
+/// point, as leaf origins in index space, sorted. buildVolume's topology and
+/// the evaluation's band (eval.h) both start from it.
+std::vector<openvdb::Coord> bandLeafOrigins(const PointCloud& points, const openvdb::math::Transform& transform,
+                                            double reach);
 
 /// Sample f of `sdf` over the narrow band. Deterministic for any thread count.
 /// @throw ValueError resolution outside 8..4096 or a band that is too wide

@@ -15,6 +15,7 @@
 //
 //     build/cloudsdf-bench --mesh ../shared/data/meshes/fandisk.obj --mesh ../shared/data/meshes/spot.obj
 //     build/cloudsdf-bench --scaling --scaling-points 10000,100000,1000000 --resolutions 128,256,512
+#include <cloudsdf/cloud_sdf.h>
 #include <cloudsdf/io.h>
 #include <cloudsdf/measure.h>
 #include <cloudsdf/mesh.h>

@@ -33,14 +33,7 @@ int runConvert(const ConvertCommand& o) {
     progress.done(std::to_string(cloud.size()) + " points");
 
     progress.phase("Converting");
-    SdfVolume volume;
-    try {
-        volume = convertCloud(cloud, s, &progress);
-    } catch (const Interrupted&) {
-        throw;
-    } catch (const Error& e) {
-        throw Error(o.input + ": " + e.what());
-    }
+    SdfVolume volume = namingInput(o.input, [&] { return convertCloud(cloud, s, &progress); });
     volume.info.source = o.input;
     writeInfo(volume.info, *volume.grid);
     progress.done(std::to_string(volume.info.pointsFiltered) + " filtered, " +

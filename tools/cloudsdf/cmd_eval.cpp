@@ -36,16 +36,7 @@ int runEval(const EvalOptions& o) {
     Progress progress(o.quiet);
 
     progress.phase("Evaluating " + o.input);
-    EvalReport report;
-    try {
-        report = evaluateMeshFile(o.input, s, &progress);
-    } catch (const Interrupted&) {
-        throw;
-    } catch (const Error& e) {
-        const std::string message = e.what();  // name the file once
-        if (message.rfind(o.input, 0) == 0) throw;
-        throw Error(o.input + ": " + message);
-    }
+    const EvalReport report = namingInput(o.input, [&] { return evaluateMeshFile(o.input, s, &progress); });
     progress.done(std::to_string(report.rows.size()) + " rows, " + report.topology.describe());
     for (const std::string& w : report.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
 

@@ -32,16 +32,7 @@ int runRender(const RenderOptions& o) {
     checkOutputs({o.input}, {o.output});  // before any work
     Progress progress(o.quiet);
     progress.phase("Rendering " + o.input);
-    Image image;
-    try {
-        image = renderFile(o.input, o.output, s, &progress);
-    } catch (const Interrupted&) {
-        throw;
-    } catch (const Error& e) {
-        const std::string message = e.what();  // name the file once
-        if (message.rfind(o.input, 0) == 0) throw;
-        throw Error(o.input + ": " + message);
-    }
+    const Image image = namingInput(o.input, [&] { return renderFile(o.input, o.output, s, &progress); });
     progress.done(std::to_string(image.width) + "x" + std::to_string(image.height) + " -> " + o.output);
     return 0;
 }

@@ -2,6 +2,8 @@
 // Subcommand registry: each tools/cloudsdf/cmd_*.cpp defines one subcommand
 // (an options struct, a setup that binds them, a run) and registers it with
 // CLOUDSDF_COMMAND, so main.cpp never changes when a subcommand is added.
+#include <cloudsdf/error.h>
+
 #include <CLI/CLI.hpp>
 
 #include <functional>
@@ -23,6 +25,21 @@ std::vector<Command>& commands();
 struct Registrar {
     explicit Registrar(Command c) { commands().push_back(std::move(c)); }
 };
+
+/// f(), its error lines naming `input` once: a message that does not start
+/// with the input's name gets it in front; Interrupted passes unchanged.
+template <class F>
+auto namingInput(const std::string& input, F&& f) -> decltype(f()) {
+    try {
+        return f();
+    } catch (const Interrupted&) {
+        throw;
+    } catch (const Error& e) {
+        const std::string message = e.what();
+        if (message.rfind(input, 0) == 0) throw;
+        throw Error(input + ": " + message);
+    }
+}
 
 }  // namespace cloudsdf::cli
 

@@ -1,4 +1,4 @@
-#include "lower_hull.h"
+#include "detail/lower_hull.h"
 
 #include <algorithm>
 #include <cmath>

@@ -35,6 +35,14 @@ std::string volumeReportJson(const SdfVolume& v, const std::string& file, int in
     j["filter_neighbors"] = i.settings.sdf.filterSettings.neighbors;
     j["filter_stddev"] = i.settings.sdf.filterSettings.stddevMultiplier;
     j["normalized"] = i.settings.sdf.normalize;
+    const PlaneDistanceSettings& plane = i.settings.sdf.plane;
+    j["plane_normal_neighbors"] = plane.normalNeighbors;
+    j["plane_query_neighbors"] = plane.queryNeighbors;
+    j["plane_weight_width"] = plane.weightWidth;
+    j["plane_blend_start"] = plane.blendStart;
+    j["plane_blend_end"] = plane.blendEnd;
+    j["plane_cover"] = plane.cover;
+    j["query_margin"] = i.settings.sdf.queryMargin;
     j["points_in"] = i.pointsIn;
     j["points_filtered"] = i.pointsFiltered;
     j["surface_points"] = i.surfacePoints;

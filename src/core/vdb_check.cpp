@@ -8,7 +8,7 @@
 // per-grid compression flags and grid metadata) and checks each length and
 // offset against the bytes present. The trees themselves are not walked
 // here; readVolume bounds what they may cost (src/volume.cpp).
-#include "vdb_check.h"
+#include "detail/vdb_check.h"
 
 #include "cloudsdf/error.h"
 

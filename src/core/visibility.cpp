@@ -2,7 +2,7 @@
 
 #include "cloudsdf/error.h"
 #include "cloudsdf/normalize.h"
-#include "lower_hull.h"
+#include "detail/lower_hull.h"
 #include "cloudsdf/views.h"
 
 extern "C" {

@@ -11,9 +11,9 @@
 
 #include "cloudsdf/atomic_file.h"
 #include "cloudsdf/error.h"
-#include "words.h"
-#include "mesh_read.h"
-#include "pcd_reader.h"
+#include "detail/words.h"
+#include "detail/mesh_read.h"
+#include "detail/pcd_reader.h"
 
 #include <algorithm>
 #include <cctype>

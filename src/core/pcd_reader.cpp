@@ -16,10 +16,10 @@
 //   both sides and the raw size must be what the header's points need;
 // - ascii as PCL reads it: one point per line, only exactly empty lines
 //   skipped, every line must have exactly the declared number of values.
-#include "pcd_reader.h"
+#include "detail/pcd_reader.h"
 
 #include "cloudsdf/error.h"
-#include "words.h"
+#include "detail/words.h"
 
 #include <algorithm>
 #include <charconv>

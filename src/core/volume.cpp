@@ -1,9 +1,11 @@
 #include "cloudsdf/volume.h"
 
 #include "cloudsdf/atomic_file.h"
+#include "cloudsdf/cloud_sdf.h"
 #include "cloudsdf/error.h"
 #include "cloudsdf/solid_sign.h"
-#include "vdb_check.h"
+#include "detail/phase.h"
+#include "detail/vdb_check.h"
 
 #include <openvdb/points/PointConversion.h>
 #include <openvdb/tools/LevelSetUtil.h>
@@ -15,6 +17,7 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -40,140 +43,108 @@ void validate(const VolumeSettings& s) {
 
 }  // namespace
 
-SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
-                      openvdb::util::NullInterrupter* interrupter) {
-    validate(settings);
-    const double voxel = 2.0 / settings.resolution;
-    const double eps = sdf.settings().eps;
-    const double band = settings.band > 0 ? settings.band : defaultBand(eps, voxel);
-    if (band < voxel) throw ValueError("band must be at least one voxel (" + std::to_string(voxel) + ")");
-    // A voxel can be active only if dist(x) - eps < band, i.e. dist < reach.
-    const double reach = band + eps;
-    const PointCloud& surface = sdf.surfacePoints();
-    if (maxNorm(surface) + reach + voxel > sdf.queryRadius())
-        throw ValueError("band " + std::to_string(band) +
-                         " reaches beyond the region the sign hulls were built for; "
-                         "raise the query margin or narrow the band");
-
-    auto transform = openvdb::math::Transform::createLinearTransform(voxel);
-    transform->postTranslate(openvdb::Vec3d(0.5 * voxel));  // centres at (i + 0.5) * voxel
-
-    // Topology: every leaf node within `reach` of a surface point. Mark the
-    // leaves holding points on a grid of leaf coordinates, then dilate that
-    // coarse grid (cheap) instead of dilating voxels.
+std::vector<Coord> bandLeafOrigins(const PointCloud& points, const openvdb::math::Transform& transform,
+                                   double reach) {
+    // Mark the leaves holding points on a grid of leaf coordinates, then
+    // dilate that coarse grid (cheap) instead of dilating voxels.
     openvdb::MaskGrid coarse;
-    {
-        auto acc = coarse.getAccessor();
-        for (const Vec3& p : surface) {
-            const Coord ijk = transform->worldToIndexCellCentered(openvdb::Vec3d(p.x(), p.y(), p.z()));
-            acc.setValueOn(Coord(ijk.x() >> 3, ijk.y() >> 3, ijk.z() >> 3));
-        }
-        const int leaves = int(std::ceil((reach / voxel + 1.0) / 8.0));
-        openvdb::tools::dilateActiveValues(coarse.tree(), leaves, openvdb::tools::NN_FACE_EDGE_VERTEX,
-                                           openvdb::tools::IGNORE_TILES);
+    auto acc = coarse.getAccessor();
+    for (const Vec3& p : points) {
+        const Coord ijk = transform.worldToIndexCellCentered(openvdb::Vec3d(p.x(), p.y(), p.z()));
+        acc.setValueOn(Coord(ijk.x() >> 3, ijk.y() >> 3, ijk.z() >> 3));
     }
-    FloatGrid::Ptr grid = FloatGrid::create(float(band));
-    grid->setTransform(transform);
-    grid->setGridClass(openvdb::GRID_LEVEL_SET);
-    grid->setName("sdf");
-    FloatTree& tree = grid->tree();
+    const double voxel = transform.voxelSize()[0];
+    const int leaves = int(std::ceil((reach / voxel + 1.0) / 8.0));
+    openvdb::tools::dilateActiveValues(coarse.tree(), leaves, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                       openvdb::tools::IGNORE_TILES);
+    std::vector<Coord> origins;
     for (auto it = coarse.cbeginValueOn(); it; ++it) {
         const Coord c = it.getCoord();
-        tree.touchLeaf(Coord(c.x() * 8, c.y() * 8, c.z() * 8));  // * 8, not << 3: c may be negative
+        origins.emplace_back(c.x() * 8, c.y() * 8, c.z() * 8);  // * 8, not << 3: c may be negative
     }
+    std::sort(origins.begin(), origins.end());
+    return origins;
+}
 
-    // f of eq. (1) at every voxel of every leaf, in parallel over leaves.
-    openvdb::tree::LeafManager<FloatTree> leaves(tree);
-    const std::size_t leafCount = leaves.leafCount();
-    std::atomic<std::size_t> done{0};
-    std::atomic<bool> stop{false};
-    const double leafHalfDiagonal = 3.5 * std::sqrt(3.0) * voxel;
-    const float fBand = float(band);
-    tbb::enumerable_thread_specific<std::vector<int>> leafViews;
-    if (interrupter) interrupter->start("Signed distance per voxel");
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leafCount, 4), [&](const auto& range) {
-        if (stop) return;
-        if (interrupter && interrupter->wasInterrupted(int(100.0 * done / std::max<std::size_t>(1, leafCount)))) {
-            stop = true;
-            return;
+namespace {
+
+/// What every voxel of the band is sampled with.
+struct BandShape {
+    double voxel = 0, eps = 0;
+    double band = 0;   ///< |f| < band is active
+    double reach = 0;  ///< band + eps: dist beyond it leaves a voxel inactive
+};
+
+/// f of eq. (1) at every voxel of one leaf: the value where |f| < band
+/// (active), +-band beyond (inactive; the flood fill sets the sign of those
+/// beyond reach). `views` is scratch space for the views that may see it.
+void sampleLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const openvdb::math::Transform& transform,
+                const BandShape& shape, std::vector<int>& views) {
+    const double reach = shape.reach;
+    const float fBand = float(shape.band);
+    const double leafHalfDiagonal = 3.5 * std::sqrt(3.0) * shape.voxel;
+    const openvdb::Vec3d c = transform.indexToWorld(leaf.origin().asVec3d() + openvdb::Vec3d(3.5));
+    const Vec3 centre(c.x(), c.y(), c.z());
+    const double centreNearest = sdf.pointDistance(centre);
+    if (centreNearest - leafHalfDiagonal - sdf.distanceSlack() > reach) return;
+    int hint = 0;
+    // The views that may see some voxel of this leaf, found at its first
+    // sign query: the others hide all of it (the same answers).
+    bool viewsKnown = false;
+    // Bounds on the distance to the nearest surface point, carried from
+    // voxel to voxel by the triangle inequality: voxels that are surely
+    // beyond reach are skipped, the rest search within the upper bound.
+    Vec3 last = centre;
+    double lo = centreNearest, hi = centreNearest;
+    for (auto v = leaf.beginValueAll(); v; ++v) {
+        const openvdb::Vec3d w = transform.indexToWorld(v.getCoord());
+        const Vec3 x(w.x(), w.y(), w.z());
+        const double step = (x - last).norm();
+        last = x;
+        lo -= step;
+        hi += step;
+        double d = reach;
+        if (lo - sdf.distanceSlack() < reach) {
+            double nearest = hi;
+            d = sdf.distance(x, nearest);
+            lo = hi = nearest;
         }
-        for (std::size_t l = range.begin(); l != range.end(); ++l) {
-            auto& leaf = leaves.leaf(l);
-            const openvdb::Vec3d c = transform->indexToWorld(leaf.origin().asVec3d() + openvdb::Vec3d(3.5));
-            const Vec3 centre(c.x(), c.y(), c.z());
-            const double centreNearest = sdf.pointDistance(centre);
-            if (centreNearest - leafHalfDiagonal - sdf.distanceSlack() > reach) continue;
-            int hint = 0;
-            // The views that may see some voxel of this leaf, found at its
-            // first sign query: the others hide all of it (the same answers).
-            std::vector<int>& views = leafViews.local();
-            bool viewsKnown = false;
-            // Bounds on the distance to the nearest surface point, carried
-            // from voxel to voxel by the triangle inequality: voxels that
-            // are surely beyond reach are skipped, the rest search within
-            // the upper bound.
-            Vec3 last = centre;
-            double lo = centreNearest, hi = centreNearest;
-            for (auto v = leaf.beginValueAll(); v; ++v) {
-                const openvdb::Vec3d w = transform->indexToWorld(v.getCoord());
-                const Vec3 x(w.x(), w.y(), w.z());
-                const double step = (x - last).norm();
-                last = x;
-                lo -= step;
-                hi += step;
-                double d = reach;
-                if (lo - sdf.distanceSlack() < reach) {
-                    double nearest = hi;
-                    d = sdf.distance(x, nearest);
-                    lo = hi = nearest;
-                }
-                if (d >= reach) {  // |f| >= band; sign is set by the flood fill
-                    v.setValue(fBand);
-                    v.setValueOff();
-                    continue;
-                }
-                if (!viewsKnown) {
-                    const openvdb::Vec3d a = transform->indexToWorld(leaf.origin());
-                    const openvdb::Vec3d b = transform->indexToWorld(leaf.origin() + Coord(7));
-                    const Vec3 pad = Vec3::Constant(1e-9);
-                    sdf.visibility().viewsThatMaySee(Vec3(a.x(), a.y(), a.z()) - pad, Vec3(b.x(), b.y(), b.z()) + pad, views);
-                    viewsKnown = true;
-                }
-                const double f = sdf.visibility().sign(x, views, &hint) * d - eps;
-                if (std::abs(f) >= band) {
-                    v.setValue(f > 0 ? fBand : -fBand);
-                    v.setValueOff();
-                } else {
-                    v.setValue(float(f));
-                    v.setValueOn();
-                }
-            }
+        if (d >= reach) {  // |f| >= band; sign is set by the flood fill
+            v.setValue(fBand);
+            v.setValueOff();
+            continue;
         }
-        done += range.size();
-    });
-    if (interrupter) {
-        interrupter->end();
-        if (stop || interrupter->wasInterrupted(100)) throw Interrupted();
+        if (!viewsKnown) {
+            const openvdb::Vec3d a = transform.indexToWorld(leaf.origin());
+            const openvdb::Vec3d b = transform.indexToWorld(leaf.origin() + Coord(7));
+            const Vec3 pad = Vec3::Constant(1e-9);
+            sdf.visibility().viewsThatMaySee(Vec3(a.x(), a.y(), a.z()) - pad, Vec3(b.x(), b.y(), b.z()) + pad, views);
+            viewsKnown = true;
+        }
+        const double f = sdf.visibility().sign(x, views, &hint) * d - shape.eps;
+        if (std::abs(f) >= shape.band) {
+            v.setValue(f > 0 ? fBand : -fBand);
+            v.setValueOff();
+        } else {
+            v.setValue(float(f));
+            v.setValueOn();
+        }
     }
-    SolidSignStats solid;
-    if (sdf.settings().sign == SignMode::Solid)
-        solid = makeClosedPartsSolid(tree, *transform, sdf, band, interrupter);
+}
 
-    // Leaves with no active voxel carry no sign information: drop them and
-    // let the flood fill give their region the sign of its neighbours.
+/// Leaves with no active voxel carry no sign information: drop them and let
+/// the flood fill give their region the sign of its neighbours.
+void dropEmptyLeaves(FloatTree& tree, float background) {
     std::vector<Coord> drop;
-    for (std::size_t l = 0; l < leafCount; ++l)
-        if (leaves.leaf(l).isEmpty()) drop.push_back(leaves.leaf(l).origin());
-    for (const Coord& o : drop) delete tree.stealNode<FloatTree::LeafNodeType>(o, fBand, false);
-    if (tree.activeVoxelCount() == 0) throw InputError("the volume has no voxels near the surface");
-    openvdb::tools::signedFloodFill(tree);
-    openvdb::tools::pruneLevelSet(tree);
+    for (auto leaf = tree.cbeginLeaf(); leaf; ++leaf)
+        if (leaf->isEmpty()) drop.push_back(leaf->origin());
+    for (const Coord& o : drop) delete tree.stealNode<FloatTree::LeafNodeType>(o, background, false);
+}
 
-    SdfVolume volume;
-    volume.grid = grid;
-    volume.surfacePoints = surface;
-    volume.cloudPoints = sdf.points();
-    VolumeInfo& info = volume.info;
+/// What the volume stores of how it was made (VolumeInfo).
+VolumeInfo describe(const CloudSdf& sdf, const VolumeSettings& settings, double band, const SolidSignStats& solid,
+                    const FloatTree& tree) {
+    VolumeInfo info;
     info.settings.sdf = sdf.settings();
     info.settings.volume = settings;
     info.settings.volume.band = band;
@@ -188,7 +159,59 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     info.pointsFiltered = sdf.counts().pointsFiltered;
     info.surfacePoints = sdf.counts().surfacePoints;
     info.activeVoxels = tree.activeVoxelCount();
-    writeInfo(info, *grid);
+    return info;
+}
+
+}  // namespace
+
+SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
+                      openvdb::util::NullInterrupter* interrupter) {
+    validate(settings);
+    BandShape shape;
+    shape.voxel = 2.0 / settings.resolution;
+    shape.eps = sdf.settings().eps;
+    shape.band = settings.band > 0 ? settings.band : defaultBand(shape.eps, shape.voxel);
+    if (shape.band < shape.voxel)
+        throw ValueError("band must be at least one voxel (" + std::to_string(shape.voxel) + ")");
+    // A voxel can be active only if dist(x) - eps < band, i.e. dist < reach.
+    shape.reach = shape.band + shape.eps;
+    const PointCloud& surface = sdf.surfacePoints();
+    if (maxNorm(surface) + shape.reach + shape.voxel > sdf.queryRadius())
+        throw ValueError("band " + std::to_string(shape.band) +
+                         " reaches beyond the region the sign hulls were built for; "
+                         "raise the query margin or narrow the band");
+
+    auto transform = openvdb::math::Transform::createLinearTransform(shape.voxel);
+    transform->postTranslate(openvdb::Vec3d(0.5 * shape.voxel));  // centres at (i + 0.5) * voxel
+    FloatGrid::Ptr grid = FloatGrid::create(float(shape.band));
+    grid->setTransform(transform);
+    grid->setGridClass(openvdb::GRID_LEVEL_SET);
+    grid->setName("sdf");
+    FloatTree& tree = grid->tree();
+    for (const Coord& origin : bandLeafOrigins(surface, *transform, shape.reach)) tree.touchLeaf(origin);
+
+    // f of eq. (1) at every voxel of every leaf, in parallel over leaves.
+    openvdb::tree::LeafManager<FloatTree> leaves(tree);
+    tbb::enumerable_thread_specific<std::vector<int>> leafViews;
+    detail::parallelPhase(interrupter, "Signed distance per voxel", leaves.leafCount(), 4,
+                          [&](std::size_t begin, std::size_t end) {
+        for (std::size_t l = begin; l != end; ++l) sampleLeaf(leaves.leaf(l), sdf, *transform, shape, leafViews.local());
+    });
+    SolidSignStats solid;
+    if (sdf.settings().sign == SignMode::Solid)
+        solid = makeClosedPartsSolid(tree, *transform, sdf, shape.band, interrupter);
+
+    dropEmptyLeaves(tree, float(shape.band));
+    if (tree.activeVoxelCount() == 0) throw InputError("the volume has no voxels near the surface");
+    openvdb::tools::signedFloodFill(tree);
+    openvdb::tools::pruneLevelSet(tree);
+
+    SdfVolume volume;
+    volume.grid = grid;
+    volume.surfacePoints = surface;
+    volume.cloudPoints = sdf.points();
+    volume.info = describe(sdf, settings, shape.band, solid, tree);
+    writeInfo(volume.info, *grid);
     return volume;
 }
 
@@ -258,8 +281,7 @@ bool fromMeta(const openvdb::GridBase& g, const char* key, DistanceMode& v) { re
 bool fromMeta(const openvdb::GridBase& g, const char* key, SignMode& v) { return modeFromMeta(g, key, v, parseSignMode); }
 
 /// Whether a key every cloudsdf volume has, or one that older volumes lack
-/// (their value is then the one they were made with: the default of
-/// VolumeInfo, or what readInfo sets).
+/// (they read as the default of settings.h, or what readInfo sets).
 enum class Key { Required, Optional };
 
 /// Every stored value: its metadata key and its place in VolumeInfo, once.
@@ -288,6 +310,14 @@ void forEachStored(Info& i, Visit&& visit) {
     visit("filter_neighbors", s.sdf.filterSettings.neighbors, Key::Required);
     visit("filter_stddev", s.sdf.filterSettings.stddevMultiplier, Key::Required);
     visit("normalized", s.sdf.normalize, Key::Required);
+    // not stored before issue 13: the plane distance's settings, the query margin
+    visit("plane_normal_neighbors", s.sdf.plane.normalNeighbors, Key::Optional);
+    visit("plane_query_neighbors", s.sdf.plane.queryNeighbors, Key::Optional);
+    visit("plane_weight_width", s.sdf.plane.weightWidth, Key::Optional);
+    visit("plane_blend_start", s.sdf.plane.blendStart, Key::Optional);
+    visit("plane_blend_end", s.sdf.plane.blendEnd, Key::Optional);
+    visit("plane_cover", s.sdf.plane.cover, Key::Optional);
+    visit("query_margin", s.sdf.queryMargin, Key::Optional);
     visit("points_in", i.pointsIn, Key::Required);
     visit("points_filtered", i.pointsFiltered, Key::Required);
     visit("surface_points", i.surfacePoints, Key::Required);

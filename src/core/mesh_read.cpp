@@ -6,11 +6,11 @@
 // only what `area` and `eval` need (positions and polygons), check every
 // count against the bytes present before anything grows, and every index
 // against the vertices. PLY lives in src/io.cpp with the cloud reader.
-#include "mesh_read.h"
+#include "detail/mesh_read.h"
 
 #include "cloudsdf/error.h"
-#include "words.h"
-#include "pcd_reader.h"  // parseNumber
+#include "detail/words.h"
+#include "detail/pcd_reader.h"  // parseNumber
 
 #include <charconv>
 #include <cmath>

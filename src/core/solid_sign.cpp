@@ -1,6 +1,6 @@
 #include "cloudsdf/solid_sign.h"
 
-#include "phase.h"
+#include "detail/phase.h"
 
 #include <openvdb/tree/LeafManager.h>
 
@@ -13,6 +13,8 @@
 #include <vector>
 
 namespace cloudsdf {
+
+using namespace detail;  // parallelPhase, serialPhase: src/detail/phase.h
 
 namespace {
 

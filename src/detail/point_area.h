@@ -11,7 +11,7 @@
 // density is estimated only where it is unbiased -- the interior, where a
 // disk of radius R around a point lies wholly on the sheet -- and carried
 // from there to the points near the edges.
-#include "cell_grid.h"
+#include "detail/cell_grid.h"
 #include "cloudsdf/cloud.h"
 
 #include <nanoflann.hpp>
@@ -28,7 +28,7 @@
 #include <utility>
 #include <vector>
 
-namespace cloudsdf {
+namespace cloudsdf::detail {
 
 /// The searches of the count over a copy of some points: a CellGrid for
 /// reaches up to kGridReach cells, a kd-tree (nanoflann, built on first
@@ -169,4 +169,4 @@ PointAreaResult pointLeafArea(const PointCloud& points, const ModelProbe& model,
                               const std::vector<SheetVertex>& vertices, int components, double radius,
                               double eps, openvdb::util::NullInterrupter* interrupter = nullptr);
 
-}  // namespace cloudsdf
+}  // namespace cloudsdf::detail

@@ -1,7 +1,7 @@
 // The one-sided leaf area counted from the points (see point_area.h).
-#include "point_area.h"
+#include "detail/point_area.h"
 
-#include "phase.h"
+#include "detail/phase.h"
 
 #include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>
@@ -11,7 +11,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace cloudsdf {
+namespace cloudsdf::detail {
 
 namespace {
 
@@ -354,4 +354,4 @@ PointAreaResult pointLeafArea(const PointCloud& cloud, const ModelProbe& model,
     return out;
 }
 
-}  // namespace cloudsdf
+}  // namespace cloudsdf::detail

@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-namespace cloudsdf {
+namespace cloudsdf::detail {
 
 /// Points bucketed into cubic cells: the points within a radius of about a
 /// cell, by scanning the cells the query's box overlaps. Cheaper than a
@@ -134,4 +134,4 @@ private:
     int shift_ = 64;
 };
 
-}  // namespace cloudsdf
+}  // namespace cloudsdf::detail

@@ -3,10 +3,10 @@
 #include "cloudsdf/measure.h"
 
 #include "cloudsdf/error.h"
-#include "cell_grid.h"
+#include "detail/cell_grid.h"
 #include "cloudsdf/volume.h"
-#include "phase.h"
-#include "point_area.h"
+#include "detail/phase.h"
+#include "detail/point_area.h"
 
 #include <openvdb/tools/Interpolation.h>
 #include <openvdb/tools/LevelSetMeasure.h>
@@ -24,6 +24,8 @@
 #include <optional>
 
 namespace cloudsdf {
+
+using namespace detail;  // the private helpers: src/detail/
 
 namespace {
 
@@ -433,9 +435,9 @@ AreaMeasure measureMesh(const TriangleMesh& mesh) {
     return m;
 }
 
-AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settings,
-                          openvdb::util::NullInterrupter* interrupter) {
-    const auto start = std::chrono::steady_clock::now();
+namespace {
+
+void checkMeasurable(const SdfVolume& volume, const MeasureSettings& settings) {
     if (!volume.grid) throw InputError("volume has no \"sdf\" grid");
     if (!(settings.thickDepth > 0) || !std::isfinite(settings.thickDepth))
         throw ValueError("thickDepth must be positive");
@@ -447,17 +449,40 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
                          ": leaf area needs the eps-model of eq. (1) with eps > 0");
     if (!(volume.info.scale > 0) || !std::isfinite(volume.info.scale))
         throw InputError("volume metadata has an invalid scale");
-    const openvdb::FloatGrid& grid = *volume.grid;
-    if (!grid.hasUniformVoxels()) throw InputError("the volume's voxels are not cubic");
-    const double dx = grid.voxelSize()[0];
+    if (!volume.grid->hasUniformVoxels()) throw InputError("the volume's voxels are not cubic");
+}
 
-    MeshSettings ms;
-    ms.iso = 0.0;
-    ms.adaptivity = settings.adaptivity;
-    ms.normalized = true;
-    const TriangleMesh mesh =  // normalized units
-        serialPhase(interrupter, "Extracting the surface", [&] { return extractMesh(volume, ms); });
+/// The inward marches that tell thin from thick surface, in steps of half a voxel.
+struct Marches {
+    double depthLimit = 0;  ///< f below it is a thick part's deep inside
+    double step = 0;
+    int steps = 0;          ///< a mesh vertex's march
+    int enough = 0;         ///< steps below the limit that make a point thick
+    int pointSteps = 0;     ///< a cloud point's march
 
+    Marches(const MeasureSettings& settings, double eps, double dx) {
+        depthLimit = -(1.0 + settings.thickDepth) * eps;
+        step = 0.5 * dx;
+        // march far enough to reach the threshold through a noisy, obliquely
+        // hit thick wall: (1 + thickDepth) eps, + eps / 2, + 2 voxels
+        steps = int(std::ceil(((1.5 + settings.thickDepth) * eps + 2 * dx) / step));
+        // A point on a solid's surface reaches the solid's deep inside (f
+        // below the limit) within thickDepth eps, + 2 voxels for noise, and f
+        // stays that low for a while; how long (up to kPointDeepRunMax eps)
+        // grades the point from thin to thick (src/detail/point_area.h).
+        enough = int(std::ceil(kPointDeepRunMax * eps / step));
+        pointSteps = int(std::ceil((settings.thickDepth * eps + 2 * dx) / step)) + enough - 1;
+    }
+    /// Voxels the deep zone must cover: the longer march, + 2 voxels (a
+    /// sample's support lies within 2 of the voxel its march starts in).
+    int zoneReach(double dx) const { return int(std::ceil(std::max(steps, pointSteps) * step / dx)) + 2; }
+};
+
+/// Per vertex: the outward normal from the grid, thin or thick by the march
+/// inward, and the vertex moved onto the sheet.
+std::vector<VertexInfo> classifyVertices(const TriangleMesh& mesh, const openvdb::FloatGrid& grid,
+                                         const openvdb::MaskGrid* zone, const Marches& marches, double eps,
+                                         openvdb::util::NullInterrupter* interrupter) {
     // Area-weighted normals, the fallback where the grid's gradient vanishes.
     std::vector<Vec3> meshNormal(mesh.vertices.size(), Vec3::Zero());
     for (const auto& t : mesh.triangles) {
@@ -465,28 +490,10 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
                            .cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
         for (int k = 0; k < 3; ++k) meshNormal[t[k]] += n;
     }
-
-    // Per vertex: outward normal from the grid, the march inward, the move onto the sheet.
-    const double depthLimit = -(1.0 + settings.thickDepth) * eps;
-    const double step = 0.5 * dx;
-    // march far enough to reach the threshold through a noisy, obliquely hit
-    // thick wall: (1 + thickDepth) eps, + eps / 2, + 2 voxels
-    const int steps = int(std::ceil(((1.5 + settings.thickDepth) * eps + 2 * dx) / step));
-    // A point on a solid's surface reaches the solid's deep inside (f
-    // below the limit) within thickDepth eps, + 2 voxels for noise, and f
-    // stays that low for a while; how long (up to kPointDeepRunMax eps)
-    // grades the point from thin to thick (src/point_area.h).
-    const int enough = int(std::ceil(kPointDeepRunMax * eps / step));
-    const int pointSteps = int(std::ceil((settings.thickDepth * eps + 2 * dx) / step)) + enough - 1;
-    // the zone covers the longer march, + 2 voxels: a sample's support lies
-    // within 2 of the voxel its march starts in
-    const auto zone = serialPhase(interrupter, "Finding the deep inside", [&] {
-        return deepZone(grid, float(depthLimit), int(std::ceil(std::max(steps, pointSteps) * step / dx)) + 2);
-    });
     std::vector<VertexInfo> info(mesh.vertices.size());
     parallelPhase(interrupter, "Classifying thin and thick surface", mesh.vertices.size(), 4096,
                   [&](std::size_t begin, std::size_t end) {
-        const GridProbe probe(grid, zone.get());
+        const GridProbe probe(grid, zone);
         for (std::size_t i = begin; i != end; ++i) {
             const Vec3& x = mesh.vertices[i];
             const Vec3 g = probe.gradient(x);
@@ -497,32 +504,92 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
             } else {
                 n = meshNormal[i].norm() > 0 ? meshNormal[i].normalized() : Vec3(0, 0, 1);
             }
-            info[i].thick = probe.mayGoDeep(x) && probe.minimumAlong(x, -n, steps, step, depthLimit) < depthLimit;
+            info[i].thick = probe.mayGoDeep(x) &&
+                            probe.minimumAlong(x, -n, marches.steps, marches.step, marches.depthLimit) <
+                                marches.depthLimit;
             info[i].normal = n;
             // f = dist - eps: the sheet point nearest x lies eps + f(x) below it.
             info[i].medial = x - (eps + f0) * n;
         }
     });
+    return info;
+}
+
+/// The points estimator: the cloud's thin points and the area each stands for.
+PointAreaResult countLeafPoints(const SdfVolume& volume, const TriangleMesh& mesh,
+                                const std::vector<VertexInfo>& info, const std::vector<int>& label, int count,
+                                const openvdb::MaskGrid* zone, const Marches& marches,
+                                const MeasureSettings& settings, openvdb::util::NullInterrupter* interrupter) {
+    const double eps = volume.info.eps();
+    std::vector<SheetVertex> sheet(mesh.vertices.size());
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+        for (int k = 0; k < 3; ++k) sheet[mesh.triangles[t][k]].component = label[t];
+    for (std::size_t i = 0; i < info.size(); ++i) sheet[i].medial = info[i].medial;
+    // an accessor per thread
+    tbb::enumerable_thread_specific<GridProbe> probes(std::cref(*volume.grid), zone);
+    ModelProbe model;
+    model.deepRun = [&](const Vec3& x, const Vec3& dir) {
+        const GridProbe& probe = probes.local();
+        if (!probe.mayGoDeep(x)) return 0.0;
+        return probe.runBelowAlong(x, dir, marches.pointSteps, marches.step, marches.depthLimit, marches.enough) *
+               marches.step / eps;
+    };
+    model.inside = [&](const Vec3& x) { return probes.local().coarse(x) < 0; };
+    return pointLeafArea(volume.cloudPoints, model, sheet, count, settings.pointRadius * eps, eps, interrupter);
+}
+
+/// keepMesh: the mesh, which triangles are thin, the sheet points.
+void keepMesh(AreaMeasure& m, const TriangleMesh& mesh, const std::vector<VertexInfo>& info) {
+    m.thin.resize(mesh.triangles.size());
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+        const auto& tri = mesh.triangles[t];
+        m.thin[t] = !(info[tri[0]].thick || info[tri[1]].thick || info[tri[2]].thick);
+    }
+    m.medial.resize(mesh.vertices.size());
+    for (std::size_t i = 0; i < info.size(); ++i) m.medial[i] = info[i].medial;
+    m.mesh = mesh;
+}
+
+/// MeasureMethod::LevelSet: S and V from OpenVDB's smeared delta; the thin
+/// quantities stay the mesh's, the thick area takes the difference.
+void measureByLevelSet(AreaMeasure& m, const openvdb::FloatGrid& grid, openvdb::util::NullInterrupter* interrupter) {
+    openvdb::tools::LevelSetMeasure<openvdb::FloatGrid, openvdb::util::NullInterrupter> lsm(grid, interrupter);
+    const double area = lsm.area(true), vol = lsm.volume(true);
+    if (interrupter && interrupter->wasInterrupted()) throw Interrupted();
+    m.total.area = area;
+    m.total.volume = vol;
+    m.total.thickArea = area - m.total.thinArea;
+}
+
+}  // namespace
+
+AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settings,
+                          openvdb::util::NullInterrupter* interrupter) {
+    const auto start = std::chrono::steady_clock::now();
+    checkMeasurable(volume, settings);
+    const double eps = volume.info.eps();
+    const openvdb::FloatGrid& grid = *volume.grid;
+    const double dx = grid.voxelSize()[0];
+
+    MeshSettings ms;
+    ms.iso = 0.0;
+    ms.adaptivity = settings.adaptivity;
+    ms.normalized = true;
+    const TriangleMesh mesh =  // normalized units
+        serialPhase(interrupter, "Extracting the surface", [&] { return extractMesh(volume, ms); });
+
+    const Marches marches(settings, eps, dx);
+    const auto zone = serialPhase(interrupter, "Finding the deep inside", [&] {
+        return deepZone(grid, float(marches.depthLimit), marches.zoneReach(dx));
+    });
+    std::vector<VertexInfo> info = classifyVertices(mesh, grid, zone.get(), marches, eps, interrupter);
 
     std::vector<double> pointArea;
     PointAreaResult counted;
     std::vector<int> label;
     const int count = serialPhase(interrupter, "Labelling components", [&] { return meshComponents(mesh, label); });
     if (settings.leafMethod == LeafAreaMethod::Points && !volume.cloudPoints.empty()) {
-        std::vector<SheetVertex> sheet(mesh.vertices.size());
-        for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
-            for (int k = 0; k < 3; ++k) sheet[mesh.triangles[t][k]].component = label[t];
-        for (std::size_t i = 0; i < info.size(); ++i) sheet[i].medial = info[i].medial;
-        // an accessor per thread
-        tbb::enumerable_thread_specific<GridProbe> probes(std::cref(grid), zone.get());
-        ModelProbe model;
-        model.deepRun = [&](const Vec3& x, const Vec3& dir) {
-            const GridProbe& probe = probes.local();
-            if (!probe.mayGoDeep(x)) return 0.0;
-            return probe.runBelowAlong(x, dir, pointSteps, step, depthLimit, enough) * step / eps;
-        };
-        model.inside = [&](const Vec3& x) { return probes.local().coarse(x) < 0; };
-        counted = pointLeafArea(volume.cloudPoints, model, sheet, count, settings.pointRadius * eps, eps, interrupter);
+        counted = countLeafPoints(volume, mesh, info, label, count, zone.get(), marches, settings, interrupter);
         // no leaf wide enough to measure the density in: nothing to count against
         if (counted.interiorPoints > 0) pointArea = counted.area;
     }
@@ -548,27 +615,8 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
     m.pointNoise = counted.noise;
     m.scale = volume.info.scale;
     m.sheetSpread = layer;
-    if (settings.keepMesh) {
-        m.thin.resize(mesh.triangles.size());
-        for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-            const auto& tri = mesh.triangles[t];
-            m.thin[t] = !(info[tri[0]].thick || info[tri[1]].thick || info[tri[2]].thick);
-        }
-        m.medial.resize(mesh.vertices.size());
-        for (std::size_t i = 0; i < info.size(); ++i) m.medial[i] = info[i].medial;
-        m.mesh = mesh;
-    }
-
-    if (settings.method == MeasureMethod::LevelSet) {
-        openvdb::tools::LevelSetMeasure<openvdb::FloatGrid, openvdb::util::NullInterrupter>
-            lsm(grid, interrupter);
-        const double area = lsm.area(true), vol = lsm.volume(true);
-        if (interrupter && interrupter->wasInterrupted()) throw Interrupted();
-        // thin quantities stay the mesh's; the thick area takes the difference
-        m.total.area = area;
-        m.total.volume = vol;
-        m.total.thickArea = area - m.total.thinArea;
-    }
+    if (settings.keepMesh) keepMesh(m, mesh, info);
+    if (settings.method == MeasureMethod::LevelSet) measureByLevelSet(m, grid, interrupter);
     m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return m;
 }

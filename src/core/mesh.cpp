@@ -17,8 +17,8 @@
 #include "cloudsdf/atomic_file.h"
 #include "cloudsdf/error.h"
 #include "cloudsdf/volume.h"
-#include "mesh_read.h"
-#include "pcd_reader.h"  // readWholeFile
+#include "detail/mesh_read.h"
+#include "detail/pcd_reader.h"  // readWholeFile
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
@@ -113,36 +113,17 @@ TriangleMesh mergeIdenticalVertices(const TriangleMesh& mesh);
 
 }  // namespace
 
-TriangleMesh extractMesh(const SdfVolume& volume, const MeshSettings& settings) {
-    if (!volume.grid) throw InputError("volume has no \"sdf\" grid");
-    if (!(settings.adaptivity >= 0.0 && settings.adaptivity <= 1.0))
-        throw ValueError("mesh adaptivity must be in [0, 1], got " +
-                         std::to_string(settings.adaptivity));
-    const double band = volume.info.band() > 0 ? volume.info.band()
-                                             : double(volume.grid->background());
-    if (!std::isfinite(settings.iso) || std::abs(settings.iso) >= band)
-        throw ValueError("iso value " + std::to_string(settings.iso) +
-                         " lies outside the narrow band (+-" + std::to_string(band) + ")");
-
+TriangleMesh meshLevelSet(const openvdb::FloatGrid& grid, double iso, double adaptivity) {
+    if (!(adaptivity >= 0.0 && adaptivity <= 1.0))
+        throw ValueError("mesh adaptivity must be in [0, 1], got " + std::to_string(adaptivity));
     std::vector<openvdb::Vec3s> points;
     std::vector<openvdb::Vec3I> tris;
     std::vector<openvdb::Vec4I> quads;
-    openvdb::tools::volumeToMesh(*volume.grid, points, tris, quads, settings.iso,
-                                 settings.adaptivity, /*relaxDisorientedTriangles=*/true);
-    if (tris.empty() && quads.empty())
-        throw InputError("the volume has no surface at iso " + std::to_string(settings.iso) +
-                         " (every value lies on one side of it)");
-
+    openvdb::tools::volumeToMesh(grid, points, tris, quads, iso, adaptivity,
+                                 /*relaxDisorientedTriangles=*/true);
     TriangleMesh mesh;
-    mesh.vertices.resize(points.size());
-    const double scale = volume.info.scale;
-    const Vec3 offset = volume.info.offset;
-    if (!settings.normalized && !(scale > 0 && std::isfinite(scale)))
-        throw InputError("volume metadata has an invalid scale " + std::to_string(scale));
-    for (std::size_t i = 0; i < points.size(); ++i) {
-        const Vec3 n(points[i][0], points[i][1], points[i][2]);  // normalized units
-        mesh.vertices[i] = settings.normalized ? n : Vec3(n / scale - offset);
-    }
+    mesh.vertices.reserve(points.size());
+    for (const auto& p : points) mesh.vertices.emplace_back(p[0], p[1], p[2]);
     mesh.triangles.reserve(tris.size() + 2 * quads.size());
     for (const auto& t : tris) {
         std::array<int, 3> tri{int(t[0]), int(t[1]), int(t[2])};
@@ -159,8 +140,27 @@ TriangleMesh extractMesh(const SdfVolume& volume, const MeshSettings& settings) 
                                             mesh.triangles.end(), degenerate),
                              mesh.triangles.end());
     }
+    return mesh;
+}
+
+TriangleMesh extractMesh(const SdfVolume& volume, const MeshSettings& settings) {
+    if (!volume.grid) throw InputError("volume has no \"sdf\" grid");
+    const double band = volume.info.band() > 0 ? volume.info.band()
+                                             : double(volume.grid->background());
+    if (!std::isfinite(settings.iso) || std::abs(settings.iso) >= band)
+        throw ValueError("iso value " + std::to_string(settings.iso) +
+                         " lies outside the narrow band (+-" + std::to_string(band) + ")");
+    const double scale = volume.info.scale;
+    const Vec3 offset = volume.info.offset;
+    if (!settings.normalized && !(scale > 0 && std::isfinite(scale)))
+        throw InputError("volume metadata has an invalid scale " + std::to_string(scale));
+
+    TriangleMesh mesh = meshLevelSet(*volume.grid, settings.iso, settings.adaptivity);
     if (mesh.triangles.empty())
-        throw InputError("the volume has no surface at iso " + std::to_string(settings.iso));
+        throw InputError("the volume has no surface at iso " + std::to_string(settings.iso) +
+                         " (every value lies on one side of it)");
+    if (!settings.normalized)
+        for (Vec3& v : mesh.vertices) v = Vec3(v / scale - offset);  // cloud units
     return mesh;
 }
 

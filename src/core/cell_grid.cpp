@@ -1,11 +1,11 @@
 // A uniform grid over points (see cell_grid.h).
-#include "cell_grid.h"
+#include "detail/cell_grid.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
 
-namespace cloudsdf {
+namespace cloudsdf::detail {
 
 CellGrid::CellGrid(const std::vector<Vec3>& points, double cell) {
     if (points.empty()) return;
@@ -57,4 +57,4 @@ CellGrid::CellGrid(const std::vector<Vec3>& points, double cell) {
     }
 }
 
-}  // namespace cloudsdf
+}  // namespace cloudsdf::detail
