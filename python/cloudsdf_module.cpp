@@ -142,7 +142,7 @@ struct Volume {
 Volume convertPoints(const PointCloud& cloud, int resolution, double eps, int views, const std::string& distance,
                      const std::string& sign, double band, double gammaSign, double gammaSurface,
                      int filterNeighbors, double filterStddev, bool filter, bool normalize, int threads,
-                     const std::string& source) {
+                     const std::string& source, const std::string& frame, double margin) {
     // the CLI's option ranges (cmd_convert.cpp)
     checkRange("resolution", resolution, 8, 4096);
     checkRange("eps", eps, 0.0, 0.5);
@@ -153,7 +153,10 @@ Volume convertPoints(const PointCloud& cloud, int resolution, double eps, int vi
     checkRange("filter_neighbors", filterNeighbors, 1, 1000);
     if (!(filterStddev > 0 && std::isfinite(filterStddev))) throw ValueError("filter_stddev must be positive");
     checkRange("threads", threads, 0, 1024);
+    checkFrame(frame);
+    checkRange("margin", margin, 1.0, 2.0);
     ConvertSettings s;
+    s.sdf.margin = margin;
     s.volume.resolution = resolution;
     s.volume.band = band;
     s.sdf.eps = eps;
@@ -170,6 +173,7 @@ Volume convertPoints(const PointCloud& cloud, int resolution, double eps, int vi
         [&](openvdb::util::NullInterrupter* interrupter) {
             auto v = std::make_shared<SdfVolume>(convertCloud(cloud, s, interrupter));
             v->info.source = source;
+            v->info.frame = frame;
             writeInfo(v->info, *v->grid);
             // the points as a file keeps them: read(write(v)) is v
             v->cloudPoints = storedPoints(v->cloudPoints, v->info.voxelSize);
@@ -196,7 +200,10 @@ resolution (voxels across [-1,1]), eps, views, distance ("plane" or
 "point"), sign ("solid" or "hpr"), band (0: 0.1 + eps + 2 voxels),
 gamma_sign, gamma_surface, filter_neighbors, filter_stddev, filter (the
 outlier filter), normalize, threads (0: all cores), source (recorded in the
-metadata; a path argument records itself).
+metadata; a path argument records itself), frame ("normalized" or "cloud":
+the frame `write` stores the grid in, `cloudsdf convert --frame`; the
+Volume itself is normalized either way), margin (the cloud fills radius
+1/margin; DeepSDF's preprocessing: 1.03).
 
 Returns a Volume equal to what `read` gives for the file `write` makes.
 Raises ValueError (bad settings, empty cloud, NaN, wrong shape), OSError
@@ -213,7 +220,8 @@ void defConvert(py::module_& m, F&& f) {
           py::arg("gamma_surface") = d.sdf.visibility.gammaSurface,
           py::arg("filter_neighbors") = d.sdf.filterSettings.neighbors,
           py::arg("filter_stddev") = d.sdf.filterSettings.stddevMultiplier, py::arg("filter") = d.sdf.filter,
-          py::arg("normalize") = d.sdf.normalize, py::arg("threads") = 0, py::arg("source") = "", kConvertDoc);
+          py::arg("normalize") = d.sdf.normalize, py::arg("threads") = 0, py::arg("source") = "",
+          py::arg("frame") = "normalized", py::arg("margin") = d.sdf.margin, kConvertDoc);
 }
 
 }  // namespace
@@ -252,18 +260,23 @@ See docs/python.md.)";
     py::class_<Volume>(m, "Volume", R"(A signed distance volume: the OpenVDB level set `sdf` with its metadata
 and the stored points (what `cloudsdf convert` writes). Make one with
 cloudsdf.convert or cloudsdf.read.)")
-        .def("write", [](Volume& self, const std::filesystem::path& file, bool pointDataGrids) {
+        .def("write", [](Volume& self, const std::filesystem::path& file, bool pointDataGrids,
+                         const std::optional<std::string>& frame) {
                 const std::string path = file.string();
+                SdfVolume out = *self.v;  // shares the grid; only the info may change
+                if (frame) out.info.frame = checkFrame(*frame);
                 withoutGil([&](openvdb::util::NullInterrupter*) {
-                    writeVolume(path, *self.v, pointDataGrids ? PointStorage::PointDataGrids : PointStorage::Lists);
+                    writeVolume(path, out, pointDataGrids ? PointStorage::PointDataGrids : PointStorage::Lists);
                     return 0;
                 });
                 self.path = path;
             },
-            py::arg("path"), py::arg("point_data_grids") = false,
+            py::arg("path"), py::arg("point_data_grids") = false, py::arg("frame") = py::none(),
             R"(Write the volume as a .vdb (atomically), as `cloudsdf convert` does.
 point_data_grids: store the points as OpenVDB point grids (as 0.1.0;
-pyopenvdb's readAll then refuses the file) instead of point lists.)")
+pyopenvdb's readAll then refuses the file) instead of point lists.
+frame: "normalized" or "cloud" (docs/volume-format.md); None: the volume's
+own (Volume.frame: convert's frame=, or the file's for a read volume).)")
         .def("query", [](const Volume& self, const DoubleArray& xyz) {
                 std::size_t n = 0;
                 const double* d = rows3(xyz, "xyz", n);
@@ -368,6 +381,9 @@ with, grid statistics, stored point counts.)")
             },
             R"(The `sdf` grid as a pyopenvdb.FloatGrid (a copy, with its metadata);
 needs python3-openvdb.)")
+        .def_property_readonly("frame", [](const Volume& self) { return self.v->info.frame; },
+                               "the frame write() stores the grid in: 'normalized' or 'cloud' (the "
+                               "Volume's own arrays and query() are normalized either way)")
         .def_property_readonly("resolution", [](const Volume& self) { return self.v->info.resolution; })
         .def_property_readonly("eps", [](const Volume& self) { return self.v->info.eps; },
                                "eps of f = vis * dist - eps, normalized units")
@@ -398,23 +414,25 @@ needs python3-openvdb.)")
         throw std::logic_error("cloudsdf: the module's distance/sign defaults differ from the library's");
     defConvert(m, [](const std::filesystem::path& file, int resolution, double eps, int views, const std::string& distance,
              const std::string& sign, double band, double gammaSign, double gammaSurface, int filterNeighbors,
-             double filterStddev, bool filter, bool normalize, int threads, const std::string& source) {
+             double filterStddev, bool filter, bool normalize, int threads, const std::string& source,
+             const std::string& frame, double margin) {
               const std::string path = file.string();
               const PointCloud cloud =
                   withoutGil([&](openvdb::util::NullInterrupter*) { return readCloud(path); });
               return convertPoints(cloud, resolution, eps, views, distance, sign, band, gammaSign, gammaSurface,
                                    filterNeighbors, filterStddev, filter, normalize, threads,
-                                   source.empty() ? path : source);
+                                   source.empty() ? path : source, frame, margin);
           });
     defConvert(m, [](const DoubleArray& points, int resolution, double eps, int views, const std::string& distance,
              const std::string& sign, double band, double gammaSign, double gammaSurface, int filterNeighbors,
-             double filterStddev, bool filter, bool normalize, int threads, const std::string& source) {
+             double filterStddev, bool filter, bool normalize, int threads, const std::string& source,
+             const std::string& frame, double margin) {
               std::size_t n = 0;
               const double* d = rows3(points, "points", n);
               PointCloud cloud(n);
               for (std::size_t i = 0; i < n; ++i) cloud[i] = Vec3(d[3 * i], d[3 * i + 1], d[3 * i + 2]);
               return convertPoints(cloud, resolution, eps, views, distance, sign, band, gammaSign, gammaSurface,
-                                   filterNeighbors, filterStddev, filter, normalize, threads, source);
+                                   filterNeighbors, filterStddev, filter, normalize, threads, source, frame, margin);
           });
 
     m.def("read", [](const std::filesystem::path& file) {

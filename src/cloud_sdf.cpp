@@ -20,6 +20,8 @@ namespace {
 void validate(const SdfSettings& s) {
     if (!(s.eps >= 0 && s.eps <= 0.5)) throw ValueError("eps must be in 0..0.5 (normalized units)");
     if (!(s.queryMargin >= 0)) throw ValueError("query margin must be >= 0");
+    if (!(s.margin >= 1.0 && s.margin <= 2.0))
+        throw ValueError("normalization margin must be in 1..2 (DeepSDF: 1.03)");
     if (!(s.visibility.viewRadius > 1.0 && s.visibility.viewRadius <= 100))
         throw ValueError("view radius must be in (1, 100]");
 }
@@ -37,7 +39,7 @@ PointCloud prepare(const PointCloud& raw, const SdfSettings& s, CloudCounts& cou
     if (kept.size() < 4)
         throw InputError("cloud has " + std::to_string(kept.size()) +
                          " points after filtering; at least 4 are needed");
-    normalization = s.normalize ? fitUnitSphere(kept) : Normalization::identity();
+    normalization = s.normalize ? fitUnitSphere(kept, s.margin) : Normalization::identity();
     if (s.normalize) return normalization.apply(kept);
     if (!(maxNorm(kept) > 0)) throw InputError("all points coincide at the origin");
     return kept;

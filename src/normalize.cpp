@@ -14,7 +14,7 @@ PointCloud Normalization::apply(const PointCloud& points) const {
     return out;
 }
 
-Normalization fitUnitSphere(const PointCloud& points) {
+Normalization fitUnitSphere(const PointCloud& points, double margin) {
     if (points.empty()) throw InputError("cannot normalize an empty cloud");
     Vec3 lo = points.front(), hi = points.front();
     for (const Vec3& p : points) {
@@ -30,7 +30,7 @@ Normalization fitUnitSphere(const PointCloud& points) {
         throw InputError("all points coincide: nothing to normalize");
     Normalization n;
     n.offset = -centre;
-    n.scale = 1.0 / radius;
+    n.scale = 1.0 / (radius * margin);
     return n;
 }
 

@@ -35,6 +35,8 @@ std::string volumeReportJson(const SdfVolume& v, const std::string& file, int in
     j["filter_neighbors"] = i.filterNeighbors;
     j["filter_stddev"] = i.filterStddev;
     j["normalized"] = i.normalized;
+    j["margin"] = i.margin;
+    j["frame"] = i.frame;  // of the file: "cloud" = transform and values in cloud units
     j["points_in"] = i.pointsIn;
     j["points_filtered"] = i.pointsFiltered;
     j["surface_points"] = i.surfacePoints;

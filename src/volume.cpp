@@ -196,6 +196,7 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     info.filterNeighbors = s.filterSettings.neighbors;
     info.filterStddev = s.filterSettings.stddevMultiplier;
     info.normalized = s.normalize;
+    info.margin = s.margin;
     info.pointsIn = sdf.counts().pointsIn;
     info.pointsFiltered = sdf.counts().pointsFiltered;
     info.surfacePoints = sdf.counts().surfacePoints;
@@ -224,6 +225,55 @@ SdfVolume convertCloud(const PointCloud& raw, const ConvertSettings& settings,
 }
 
 // ---------------------------------------------------------------------------
+// Frames
+
+const std::string& checkFrame(const std::string& frame) {
+    if (frame != "normalized" && frame != "cloud")
+        throw ValueError("frame must be normalized or cloud (got '" + frame + "')");
+    return frame;
+}
+
+namespace {
+
+/// The cloud frame's transform of a grid whose normalized transform is
+/// linear(cell) translated by `shift` * cell: x = (n) / scale - offset.
+openvdb::math::Transform::Ptr cloudTransform(const VolumeInfo& info, double cell, double shift) {
+    auto t = openvdb::math::Transform::createLinearTransform(cell / info.scale);
+    t->postTranslate(openvdb::Vec3d(shift * cell / info.scale) -
+                     openvdb::Vec3d(info.offset.x(), info.offset.y(), info.offset.z()));
+    return t;
+}
+
+openvdb::math::Transform::Ptr normalizedSdfTransform(double voxel) {
+    auto t = openvdb::math::Transform::createLinearTransform(voxel);
+    t->postTranslate(openvdb::Vec3d(0.5 * voxel));  // as buildVolume's
+    return t;
+}
+
+/// Every value of `grid` (voxels, tiles, background) times `factor`, in double.
+void scaleValues(FloatGrid& grid, double factor) {
+    for (auto it = grid.tree().beginValueAll(); it; ++it) it.setValue(float(double(*it) * factor));
+    grid.tree().root().setBackground(float(double(grid.background()) * factor), false);
+}
+
+}  // namespace
+
+openvdb::FloatGrid::Ptr gridInFrame(const SdfVolume& volume, const std::string& frame) {
+    if (!volume.grid) throw ValueError("no grid");
+    checkFrame(frame);
+    if (frame == "normalized") {
+        FloatGrid::Ptr g = volume.grid->copy();  // shares the tree, own metadata
+        g->insertMeta("frame", openvdb::StringMetadata(frame));
+        return g;
+    }
+    FloatGrid::Ptr g = volume.grid->deepCopy();
+    scaleValues(*g, 1.0 / volume.info.scale);
+    g->setTransform(cloudTransform(volume.info, volume.info.voxelSize, 0.5));
+    g->insertMeta("frame", openvdb::StringMetadata(frame));
+    return g;
+}
+
+// ---------------------------------------------------------------------------
 // Metadata
 
 void writeInfo(const VolumeInfo& i, openvdb::GridBase& g) {
@@ -248,6 +298,8 @@ void writeInfo(const VolumeInfo& i, openvdb::GridBase& g) {
     g.insertMeta("filter_neighbors", openvdb::Int32Metadata(i.filterNeighbors));
     g.insertMeta("filter_stddev", openvdb::DoubleMetadata(i.filterStddev));
     g.insertMeta("normalized", openvdb::BoolMetadata(i.normalized));
+    g.insertMeta("margin", openvdb::DoubleMetadata(i.margin));
+    g.insertMeta("frame", openvdb::StringMetadata(checkFrame(i.frame)));
     g.insertMeta("points_in", openvdb::Int64Metadata(openvdb::Int64(i.pointsIn)));
     g.insertMeta("points_filtered", openvdb::Int64Metadata(openvdb::Int64(i.pointsFiltered)));
     g.insertMeta("surface_points", openvdb::Int64Metadata(openvdb::Int64(i.surfacePoints)));
@@ -291,6 +343,16 @@ VolumeInfo readInfo(const openvdb::GridBase& g) {
     i.filterNeighbors = get("filter_neighbors", 0);
     i.filterStddev = get("filter_stddev", 0.0);
     i.normalized = get("normalized", false);
+    i.margin = g.getMetadata<openvdb::DoubleMetadata>("margin") ? get("margin", 0.0) : 1.0;
+    if (!(i.margin >= 1.0 && i.margin <= 2.0)) throw InputError("volume metadata 'margin' is outside 1 .. 2");
+    // volumes written before the cloud frame carry no "frame": they are normalized
+    if (g.getMetadata<openvdb::StringMetadata>("frame")) {
+        i.frame = get("frame", std::string());
+        if (i.frame != "normalized" && i.frame != "cloud")
+            throw InputError("volume metadata 'frame' is '" + i.frame + "' (normalized or cloud)");
+    } else {
+        i.frame = "normalized";
+    }
     i.pointsIn = std::uint64_t(get("points_in", openvdb::Int64()));
     i.pointsFiltered = std::uint64_t(get("points_filtered", openvdb::Int64()));
     i.surfacePoints = std::uint64_t(get("surface_points", openvdb::Int64()));
@@ -344,7 +406,8 @@ void makeUuidDeterministic(const std::string& path) {
     f.write(text, len);
 }
 
-openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double voxel, const char* name) {
+openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double voxel, const char* name,
+                                              const VolumeInfo* cloudFrame = nullptr) {
     std::vector<openvdb::Vec3R> positions;
     positions.reserve(points.size());
     for (const Vec3& p : points) positions.emplace_back(p.x(), p.y(), p.z());
@@ -354,6 +417,9 @@ openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double v
     auto grid = openvdb::points::createPointDataGrid<openvdb::points::NullCodec,
                                                      openvdb::points::PointDataGrid>(*index, wrapper, *transform);
     grid->setName(name);
+    // the same cells and offsets, placed in the cloud's units (readVolume
+    // decodes them with the normalized cell)
+    if (cloudFrame) grid->setTransform(cloudTransform(*cloudFrame, voxel, 0.0));
     return grid;
 }
 
@@ -374,10 +440,14 @@ Vec3 cellPoint(const openvdb::math::Transform& xform, const Coord& cell, const o
     return Vec3(w.x(), w.y(), w.z());
 }
 
-PointCloud readPoints(const openvdb::points::PointDataGrid& grid) {
+/// `cell` > 0: decode with linear(cell) instead of the grid's transform (a
+/// cloud-frame file's point grids).
+PointCloud readPoints(const openvdb::points::PointDataGrid& grid, double cell = 0) {
     PointCloud points;
     points.reserve(std::size_t(openvdb::points::pointCount(grid.tree())));
-    forEachPoint(grid, [&](const Coord& c, const openvdb::Vec3f& o) { points.push_back(cellPoint(grid.transform(), c, o)); });
+    const auto own = openvdb::math::Transform::createLinearTransform(cell > 0 ? cell : 1.0);
+    const openvdb::math::Transform& xform = cell > 0 ? *own : grid.transform();
+    forEachPoint(grid, [&](const Coord& c, const openvdb::Vec3f& o) { points.push_back(cellPoint(xform, c, o)); });
     return points;
 }
 
@@ -394,7 +464,8 @@ Coord listLeafOrigin(std::uint64_t leaf) {
                  int(8 * (leaf / (kListLeavesPerAxis * kListLeavesPerAxis))));
 }
 
-openvdb::Vec3SGrid::Ptr pointList(const PointCloud& points, double voxel, const char* name) {
+openvdb::Vec3SGrid::Ptr pointList(const PointCloud& points, double voxel, const char* name,
+                                  const VolumeInfo* cloudFrame = nullptr) {
     const auto grid = pointGrid(points, voxel, name);
     auto list = openvdb::Vec3SGrid::create(openvdb::Vec3f(0));
     list->setName(name);
@@ -402,6 +473,11 @@ openvdb::Vec3SGrid::Ptr pointList(const PointCloud& points, double voxel, const 
     // by all its grids (Blender) see the volume's cube
     auto xform = openvdb::math::Transform::createLinearTransform(2.0 / (8.0 * kListLeavesPerAxis));
     xform->postTranslate(openvdb::Vec3d(-1.0));
+    if (cloudFrame) {  // the cube's place in the cloud's units
+        const VolumeInfo& i = *cloudFrame;
+        xform = openvdb::math::Transform::createLinearTransform(2.0 / (8.0 * kListLeavesPerAxis) / i.scale);
+        xform->postTranslate(openvdb::Vec3d(-1.0 / i.scale) - openvdb::Vec3d(i.offset.x(), i.offset.y(), i.offset.z()));
+    }
     list->setTransform(xform);
     auto& tree = list->tree();
     std::uint64_t slot = 0;
@@ -472,14 +548,15 @@ void writeVolume(const std::string& path, const SdfVolume& volume, PointStorage 
         // "sdf" first in the file and by name: readers list the grids sorted
         // by name (OpenVDB's File), Blender shows the first
         openvdb::GridPtrVec grids;
-        grids.push_back(volume.grid);
+        grids.push_back(gridInFrame(volume, volume.info.frame));
         const double cell = 4 * volume.info.voxelSize;
+        const VolumeInfo* cloud = volume.info.frame == "cloud" ? &volume.info : nullptr;
         if (storage == PointStorage::Lists) {
-            if (!volume.surfacePoints.empty()) grids.push_back(pointList(volume.surfacePoints, cell, "surface_points"));
-            if (!volume.cloudPoints.empty()) grids.push_back(pointList(volume.cloudPoints, cell, "source_points"));
+            if (!volume.surfacePoints.empty()) grids.push_back(pointList(volume.surfacePoints, cell, "surface_points", cloud));
+            if (!volume.cloudPoints.empty()) grids.push_back(pointList(volume.cloudPoints, cell, "source_points", cloud));
         } else {
-            if (!volume.surfacePoints.empty()) grids.push_back(pointGrid(volume.surfacePoints, cell, "surface_points"));
-            if (!volume.cloudPoints.empty()) grids.push_back(pointGrid(volume.cloudPoints, cell, "points"));
+            if (!volume.surfacePoints.empty()) grids.push_back(pointGrid(volume.surfacePoints, cell, "surface_points", cloud));
+            if (!volume.cloudPoints.empty()) grids.push_back(pointGrid(volume.cloudPoints, cell, "points", cloud));
         }
         openvdb::io::File file(out.tempPath());
         file.write(grids);
@@ -529,6 +606,30 @@ void checkActiveRegion(const std::string& path, const FloatGrid& grid, const Vol
         throw InputError(path + ": the 'sdf' grid's transform does not match its voxel_size metadata");
 }
 
+/// A cloud-frame grid (gridInFrame) checked and turned back into the
+/// normalized one: its transform must be exactly what offset, scale and
+/// voxel_size give (else it is refused: a grid placed elsewhere would be
+/// read with wrong distances), its values are multiplied by scale.
+void toNormalizedFrame(const std::string& path, FloatGrid& grid, const VolumeInfo& info) {
+    const openvdb::math::Transform& t = grid.transform();
+    const auto expected = cloudTransform(info, info.voxelSize, 0.5);
+    bool ok = t.isLinear() && grid.hasUniformVoxels();
+    if (ok) {
+        const double v = expected->voxelSize()[0];
+        ok = std::abs(grid.voxelSize()[0] - v) <= 1e-9 * v;
+        for (const Coord& c : {Coord(0), Coord(info.resolution)}) {
+            const openvdb::Vec3d a = t.indexToWorld(c), b = expected->indexToWorld(c);
+            const double tol = 1e-9 * (std::abs(b[0]) + std::abs(b[1]) + std::abs(b[2]) + v * info.resolution);
+            ok = ok && (a - b).length() <= tol;
+        }
+    }
+    if (!ok)
+        throw InputError(path + ": the 'sdf' grid's transform does not match its cloud frame "
+                                "(offset, scale and voxel_size metadata)");
+    scaleValues(grid, info.scale);
+    grid.setTransform(normalizedSdfTransform(info.voxelSize));
+}
+
 }  // namespace
 
 SdfVolume readVolume(const std::string& path, bool withPoints) {
@@ -558,6 +659,7 @@ SdfVolume readVolume(const std::string& path, bool withPoints) {
         } catch (const InputError& e) {
             throw InputError(path + ": " + e.what());
         }
+        if (volume.info.frame == "cloud") toNormalizedFrame(path, *volume.grid, volume.info);
         checkActiveRegion(path, *volume.grid, volume.info);
         if (withPoints) {
             // point lists (Vec3SGrid) or, in older files, OpenVDB point grids
@@ -571,7 +673,7 @@ SdfVolume readVolume(const std::string& path, bool withPoints) {
                         throw InputError(path + ": " + e.what());
                     }
                 } else if (auto pts = openvdb::gridPtrCast<openvdb::points::PointDataGrid>(g)) {
-                    into = readPoints(*pts);
+                    into = readPoints(*pts, volume.info.frame == "cloud" ? 4 * volume.info.voxelSize : 0.0);
                 }
             };
             stored("surface_points", volume.surfacePoints);

@@ -54,7 +54,9 @@ endif()
 add_test(NAME blender.import
          COMMAND bash -c "[ -n \"$1\" ] || { echo 'blender missing: skipped'; exit 77; }; d=$3; rm -rf $d && mkdir -p $d && \
 $2 synth sphere -q --density 1000 -o $d/s.ply && $2 convert $d/s.ply -q --resolution 48 -o $d/s.vdb && \
-$1 -b --factory-startup --python-exit-code 1 --python $4 -- $d/s.vdb"
+$1 -b --factory-startup --python-exit-code 1 --python $4 -- $d/s.vdb && \
+$2 synth sphere -q --radius 5 --density 20 -o $d/c.ply && $2 convert $d/c.ply -q --resolution 48 --frame cloud -o $d/c.vdb && \
+$1 -b --factory-startup --python-exit-code 1 --python $4 -- $d/c.vdb 5"
                  _ "${CLOUDSDF_BLENDER}" $<TARGET_FILE:cloudsdf_cli> ${CMAKE_CURRENT_BINARY_DIR}/blender-run
                  ${CMAKE_CURRENT_SOURCE_DIR}/python/blender_import.py)
 set_tests_properties(blender.import PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

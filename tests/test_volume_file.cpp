@@ -6,13 +6,16 @@
 #include <cloudsdf/error.h>
 #include <cloudsdf/io.h>
 #include <cloudsdf/measure.h>
+#include <cloudsdf/mesh.h>
 #include <cloudsdf/synth.h>
 #include <cloudsdf/volume.h>
 
 #include <openvdb/openvdb.h>
 #include <openvdb/points/PointDataGrid.h>
+#include <openvdb/tools/Interpolation.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <sstream>
 #include <tuple>
 
@@ -162,4 +165,149 @@ TEST(VolumeFile, AMalformedPointListIsAnInputError) {
         EXPECT_NE(std::string(e.what()).find("source_points"), std::string::npos) << e.what();
         EXPECT_NE(std::string(e.what()).find("bad.vdb"), std::string::npos) << e.what();
     }
+}
+
+// --- the cloud frame (convert --frame cloud) ----------------------------------
+
+namespace {
+
+/// A plant 37 cloud units across its sphere's radius-ish, far from the
+/// origin: nothing about it is near the unit sphere.
+PointCloud offsetPlant() {
+    PlantSettings plant;
+    plant.leaves = 2;
+    SampleSettings sampling;
+    sampling.density = 4000;
+    PointCloud cloud = makePlant(plant)->sample(sampling);
+    for (Vec3& p : cloud) p = 37.0 * p + Vec3(100.0, -50.0, 20.0);
+    return cloud;
+}
+
+SdfVolume convertOffsetPlant(const PointCloud& cloud) {
+    ConvertSettings s;
+    s.volume.resolution = 48;
+    s.sdf.visibility.views = 12;
+    return convertCloud(cloud, s);
+}
+
+}  // namespace
+
+TEST(VolumeFrame, ACloudFrameFileHoldsTheSdfInTheCloudsUnitsAndPlace) {
+    openvdb::initialize();
+    ScratchDir dir;
+    const PointCloud cloud = offsetPlant();
+    SdfVolume v = convertOffsetPlant(cloud);
+    ASSERT_LT(v.info.scale, 0.1);  // really not unit-sized
+    v.info.frame = "cloud";
+    writeVolume(dir.file("cloud.vdb"), v);
+    // read back by OpenVDB alone: world coordinates are the cloud's
+    openvdb::io::File file(dir.file("cloud.vdb"));
+    file.open(false);
+    const auto grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid("sdf"));
+    file.close();
+    ASSERT_TRUE(grid);
+    EXPECT_EQ(grid->metaValue<std::string>("frame"), "cloud");
+    const double unit = 1.0 / v.info.scale;  // cloud units per normalized unit
+    const double voxel = v.info.voxelSize * unit, eps = v.info.eps * unit;
+    EXPECT_NEAR(grid->voxelSize()[0], voxel, 1e-9 * voxel);
+    EXPECT_NEAR(grid->background(), v.info.band * unit, 1e-5 * v.info.band * unit);
+    const auto acc = grid->getConstAccessor();
+    openvdb::tools::GridSampler<openvdb::FloatGrid::ConstAccessor, openvdb::tools::BoxSampler> sampler(
+        acc, grid->transform());
+    double worst = 0, sum = 0;
+    for (const Vec3& p : cloud) {
+        const double f = sampler.wsSample(openvdb::Vec3d(p.x(), p.y(), p.z()));
+        worst = std::max(worst, std::abs(f + eps));
+        sum += f;
+    }
+    std::printf("[ result ] cloud frame, %zu cloud points: |f + eps| max %.4g, mean f %.4g, "
+                "eps %.4g, voxel %.4g (cloud units)\n",
+                cloud.size(), worst, sum / cloud.size(), eps, voxel);
+    EXPECT_LT(worst, voxel);
+    EXPECT_NEAR(sum / cloud.size(), -eps, 0.25 * voxel);
+    // our reader gives the normalized volume back, values to float rounding
+    const SdfVolume back = readVolume(dir.file("cloud.vdb"), true);
+    EXPECT_EQ(back.info.frame, "cloud");
+    EXPECT_EQ(back.grid->transform(), v.grid->transform());
+    EXPECT_EQ(back.grid->activeVoxelCount(), v.grid->activeVoxelCount());
+    EXPECT_FLOAT_EQ(back.grid->background(), v.grid->background());
+    const auto va = v.grid->getConstAccessor();
+    double worstValue = 0;
+    for (auto it = back.grid->cbeginValueOn(); it; ++it)
+        worstValue = std::max(worstValue, double(std::abs(*it - va.getValue(it.getCoord()))));
+    EXPECT_LT(worstValue, 1e-6);
+    // the point lists decode to the same normalized points in either frame
+    SdfVolume normalized = v;
+    normalized.info.frame = "normalized";
+    writeVolume(dir.file("normalized.vdb"), normalized);
+    const SdfVolume n = readVolume(dir.file("normalized.vdb"), true);
+    EXPECT_EQ(n.info.frame, "normalized");
+    EXPECT_TRUE(back.cloudPoints == n.cloudPoints);
+    EXPECT_TRUE(back.surfacePoints == n.surfacePoints);
+    // and so do the point grids of --point-data-grids, placed in the cloud
+    writeVolume(dir.file("grids.vdb"), v, PointStorage::PointDataGrids);
+    const SdfVolume g = readVolume(dir.file("grids.vdb"), true);
+    EXPECT_TRUE(g.cloudPoints == n.cloudPoints);
+}
+
+TEST(VolumeFrame, MeshAndAreaOfACloudFrameVolumeAreThoseOfTheNormalizedOne) {
+    openvdb::initialize();
+    ScratchDir dir;
+    SdfVolume v = convertOffsetPlant(offsetPlant());
+    writeVolume(dir.file("n.vdb"), v);
+    v.info.frame = "cloud";
+    writeVolume(dir.file("c.vdb"), v);
+    const SdfVolume a = readVolume(dir.file("n.vdb"), true), b = readVolume(dir.file("c.vdb"), true);
+    const TriangleMesh ma = extractMesh(a), mb = extractMesh(b);
+    ASSERT_EQ(ma.triangles.size(), mb.triangles.size());
+    ASSERT_EQ(ma.vertices.size(), mb.vertices.size());
+    EXPECT_TRUE(ma.triangles == mb.triangles);
+    double worst = 0;
+    for (std::size_t i = 0; i < ma.vertices.size(); ++i)
+        worst = std::max(worst, (ma.vertices[i] - mb.vertices[i]).norm());
+    EXPECT_LT(worst, 1e-5 * v.info.voxelSize / v.info.scale);  // cloud units
+    const AreaMeasure aa = measureVolume(a), ab = measureVolume(b);
+    EXPECT_NEAR(aa.cloudArea(aa.total.area), ab.cloudArea(ab.total.area), 1e-5 * aa.cloudArea(aa.total.area));
+    EXPECT_NEAR(aa.cloudArea(aa.total.leafArea), ab.cloudArea(ab.total.leafArea),
+                1e-5 * aa.cloudArea(aa.total.leafArea));
+    EXPECT_EQ(aa.pointsCounted, ab.pointsCounted);
+}
+
+TEST(VolumeFrame, AMisplacedOrUnknownFrameIsRefused) {
+    openvdb::initialize();
+    ScratchDir dir;
+    SdfVolume v = smallPlant();
+    v.info.frame = "cloud";
+    auto write = [&](const std::string& name, const openvdb::FloatGrid::Ptr& g) {
+        openvdb::io::File out(dir.file(name));
+        out.write(openvdb::GridPtrVec{g});
+        out.close();
+        return dir.file(name);
+    };
+    EXPECT_NO_THROW(readVolume(write("good.vdb", gridInFrame(v, "cloud"))));
+    auto shifted = gridInFrame(v, "cloud");
+    shifted->transform().postTranslate(openvdb::Vec3d(shifted->voxelSize()[0], 0, 0));  // one voxel off
+    auto scaled = gridInFrame(v, "cloud");
+    scaled->setTransform(openvdb::math::Transform::createLinearTransform(1.01 * scaled->voxelSize()[0]));
+    auto unscaled = gridInFrame(v, "normalized");  // normalized grid labelled cloud
+    unscaled->insertMeta("frame", openvdb::StringMetadata("cloud"));
+    for (const auto& [name, grid] : {std::make_pair("shifted.vdb", shifted), std::make_pair("scaled.vdb", scaled),
+                                     std::make_pair("unscaled.vdb", unscaled)}) {
+        const std::string path = write(name, grid);
+        try {
+            readVolume(path);
+            ADD_FAILURE() << name << ": no error";
+        } catch (const InputError& e) {
+            EXPECT_NE(std::string(e.what()).find("cloud frame"), std::string::npos) << e.what();
+        }
+    }
+    auto odd = gridInFrame(v, "cloud");
+    odd->insertMeta("frame", openvdb::StringMetadata("sideways"));
+    try {
+        readVolume(write("odd.vdb", odd));
+        ADD_FAILURE() << "no error";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("'frame'"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(gridInFrame(v, "sideways"), ValueError);
 }

@@ -34,6 +34,9 @@ struct SdfSettings {
     OutlierFilterSettings filterSettings;
     bool normalize = true;              ///< fit the unit sphere {on}; off: the
                                         ///< cloud is taken as already normalized
+    /// The cloud fills radius 1 / margin of the unit sphere {1}; 1 .. 2.
+    /// DeepSDF's own preprocessing uses 1.03 (docs/method.md).
+    double margin = 1.0;
     VisibilitySettings visibility;
     /// vis(x): the paper's HPR alone, or HPR with closed parts made solid
     /// (docs/parameters.md, "Sign", measures both) {Solid}. Solid acts on

@@ -18,9 +18,11 @@ struct Normalization {
 
 /// offset = -(centre of the bounding box), scale = 1 / (largest distance of a
 /// point from that centre), so that the cloud fits the unit sphere and
-/// touches it (DeepSDF's choice of centre).
+/// touches it (DeepSDF's choice of centre). `margin` >= 1 divides the scale:
+/// the cloud then fills radius 1 / margin (DeepSDF's
+/// ComputeNormalizationParameters uses 1.03, docs/method.md).
 /// @throw InputError when all points coincide (nothing to scale).
-Normalization fitUnitSphere(const PointCloud& points);
+Normalization fitUnitSphere(const PointCloud& points, double margin = 1.0);
 
 /// Largest |p| over the cloud (0 for an empty cloud).
 double maxNorm(const PointCloud& points);

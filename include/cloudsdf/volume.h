@@ -53,6 +53,16 @@ struct VolumeInfo {
     int filterNeighbors = 50;
     double filterStddev = 1.0;
     bool normalized = true;
+    double margin = 1.0;  ///< SdfSettings::margin (metadata "margin"; older files: 1)
+    /// The frame writeVolume stores the "sdf" grid in (metadata "frame"):
+    /// "normalized" (voxel centres at (i + 0.5) * voxelSize, values in
+    /// normalized units; DeepSDF's frame) {default}, or "cloud": the grid's
+    /// transform and values in the cloud's units and place, so that world
+    /// x = n / scale - offset and the value is f / scale. In memory a volume
+    /// is always normalized (readVolume converts back); eps, band and
+    /// voxel_size stay in normalized units in either frame. Files without
+    /// the key are normalized.
+    std::string frame = "normalized";
     std::uint64_t pointsIn = 0, pointsFiltered = 0, surfacePoints = 0;
     std::uint64_t activeVoxels = 0;
     std::string source;
@@ -92,8 +102,21 @@ enum class PointStorage {
     PointDataGrids,
 };
 
+/// "normalized" or "cloud" (VolumeInfo::frame). @throw ValueError anything else
+const std::string& checkFrame(const std::string& frame);
+
+/// The "sdf" grid as writeVolume stores it in `frame` (a copy for "cloud":
+/// transform x = ((i + 0.5) * voxelSize) / scale - offset, every value and
+/// the background divided by scale, metadata "frame" set; the grid itself,
+/// with "frame" set, for "normalized").
+openvdb::FloatGrid::Ptr gridInFrame(const SdfVolume& volume, const std::string& frame);
+
 /// Write the "sdf" grid with its metadata and the points (PointStorage),
-/// atomically. "sdf" is the first grid in the file and by name (readers list
+/// atomically, in the frame volume.info.frame (gridInFrame). The point
+/// lists always decode to normalized units (their cell_size is the
+/// normalized cell, so `area` counts the same points in either frame); in
+/// the cloud frame their transforms (which only viewers' bounds use) and
+/// the point grids' transforms put them in the cloud's place. "sdf" is the first grid in the file and by name (readers list
 /// grids sorted by name; Blender shows the first). Bytes are identical for
 /// identical volumes (the header's file UUID is derived from the contents).
 ///
@@ -113,7 +136,10 @@ void writeVolume(const std::string& path, const SdfVolume& volume,
 /// order and rounding); the cell is 4 * voxelSize.
 PointCloud storedPoints(const PointCloud& points, double voxelSize);
 
-/// Read a volume written by writeVolume, in either storage; `withPoints`:
+/// Read a volume written by writeVolume, in either storage and either frame
+/// (a cloud-frame grid is checked against offset, scale and voxel_size and
+/// converted back to normalized: values times scale, rounded to float;
+/// info.frame says what the file held); `withPoints`:
 /// also its stored points, the cloud (SdfVolume::cloudPoints, which the
 /// leaf area counts) and the surface points (which info reports); the other
 /// stages need neither.

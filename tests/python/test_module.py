@@ -173,6 +173,87 @@ def test_grid_is_a_pyopenvdb_floatgrid(sphere):
     assert acc.getValue((i, 0, 0)) == pytest.approx(float(v.query(np.array([[x, 0.5 * v.voxel_size, 0.5 * v.voxel_size]]))[0]), abs=1e-6)
 
 
+def trilinear(grid, xyz):
+    """pyopenvdb has no sampler: OpenVDB's BoxSampler by hand, world -> index by
+    the grid's own transform (so nothing of cloudsdf is trusted)."""
+    acc = grid.getConstAccessor()
+    out = []
+    for p in xyz:
+        ijk = np.asarray(grid.transform.worldToIndex(tuple(map(float, p))))
+        i0 = np.floor(ijk).astype(int)
+        t = ijk - i0
+        v = 0.0
+        for c in range(8):
+            o = np.array([c & 1, c >> 1 & 1, c >> 2 & 1])
+            w = np.prod(np.where(o == 1, t, 1 - t))
+            v += w * acc.getValue(tuple(int(k) for k in i0 + o))
+        out.append(v)
+    return np.array(out)
+
+
+def test_cloud_frame_round_trip(tmp_path):
+    """--frame cloud: pyopenvdb alone reads f(p) ~ -eps in cloud units at the
+    cloud's points; our reader gives the normalized volume back; mesh and area
+    equal those of the default (normalized) file."""
+    vdb = pytest.importorskip("pyopenvdb")
+    pts = fibonacci_sphere(8000, 23.0, centre=(310.0, -42.0, 7.5))  # not unit-sized, far off
+    np.savetxt(tmp_path / "s.xyz", pts)
+    cli("convert", tmp_path / "s.xyz", "-q", *CLI_SETTINGS, "--frame", "cloud", "-o", tmp_path / "c.vdb")
+    cli("convert", tmp_path / "s.xyz", "-q", *CLI_SETTINGS, "-o", tmp_path / "n.vdb")
+    g = vdb.read(str(tmp_path / "c.vdb"), "sdf")
+    assert g.metadata["frame"] == "cloud"
+    scale = g.metadata["scale"]
+    eps, voxel = g.metadata["eps"] / scale, g.metadata["voxel_size"] / scale  # cloud units
+    f = trilinear(g, pts[::40])
+    print(f"cloud frame: |f + eps| max {np.abs(f + eps).max():.4f}, eps {eps:.4f}, voxel {voxel:.4f} (cloud units)")
+    assert np.abs(f + eps).max() < voxel
+    # the module's reader, and the module's writer
+    c, n = cloudsdf.read(tmp_path / "c.vdb"), cloudsdf.read(tmp_path / "n.vdb")
+    assert c.frame == "cloud" and n.frame == "normalized"
+    assert c.info()["frame"] == "cloud"
+    q = np.random.default_rng(0).uniform(-1, 1, (2000, 3))
+    np.testing.assert_allclose(c.query(q), n.query(q), atol=1e-6)
+    vc, fc = c.mesh()
+    vn, fn = n.mesh()
+    assert np.array_equal(fc, fn)
+    np.testing.assert_allclose(vc, vn, rtol=0, atol=1e-5 * voxel)
+    ac, an = c.area(), n.area()
+    assert ac["total_area"] == pytest.approx(an["total_area"], rel=1e-6)
+    assert ac["volume"] == pytest.approx(an["volume"], rel=1e-6)
+    # the CLI's mesh and area of both files agree too
+    cli("mesh", tmp_path / "c.vdb", "-o", tmp_path / "c.obj")
+    cli("mesh", tmp_path / "n.vdb", "-o", tmp_path / "n.obj")
+    (oc, tc), (on, tn) = read_obj(tmp_path / "c.obj"), read_obj(tmp_path / "n.obj")
+    assert np.array_equal(tc, tn)
+    np.testing.assert_allclose(oc, on, rtol=0, atol=1e-4 * voxel + 1e-5 * np.abs(on).max())
+    jc = json.loads(cli("area", tmp_path / "c.vdb", "--json"))
+    jn = json.loads(cli("area", tmp_path / "n.vdb", "--json"))
+    assert jc["total_area"] == pytest.approx(jn["total_area"], rel=1e-6)
+    # convert(frame=) and write(frame=) write the CLI's files
+    m = cloudsdf.convert(str(tmp_path / "s.xyz"), frame="cloud", **SETTINGS)
+    assert m.frame == "cloud"
+    m.write(tmp_path / "m.vdb")
+    assert (tmp_path / "m.vdb").read_bytes() == (tmp_path / "c.vdb").read_bytes()
+    n.write(tmp_path / "n2.vdb", frame="cloud")
+    assert vdb.read(str(tmp_path / "n2.vdb"), "sdf").metadata["frame"] == "cloud"
+    assert m.grid.metadata["frame"] == "cloud"
+    with pytest.raises(ValueError, match="frame"):
+        n.write(tmp_path / "x.vdb", frame="sideways")
+    with pytest.raises(ValueError, match="frame"):
+        cloudsdf.convert(pts, frame="world")
+    assert not (tmp_path / "x.vdb").exists()
+
+
+def test_margin_scales_the_normalization():
+    pts = fibonacci_sphere(3000, 5.0, centre=(1.0, 2.0, 3.0))
+    a = cloudsdf.convert(pts, **SETTINGS)
+    b = cloudsdf.convert(pts, margin=1.03, **SETTINGS)
+    assert b.scale == pytest.approx(a.scale / 1.03, rel=1e-12)
+    assert b.info()["margin"] == 1.03 and a.info()["margin"] == 1.0
+    with pytest.raises(ValueError, match="margin"):
+        cloudsdf.convert(pts, margin=0.5)
+
+
 def test_bad_input_raises_python_exceptions(tmp_path):
     pts = fibonacci_sphere(500, 1.0)
     with pytest.raises(ValueError, match="no points"):

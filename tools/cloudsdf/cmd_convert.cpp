@@ -22,6 +22,7 @@ struct ConvertOptions {
     bool noFilter = false, noNormalize = false, quiet = false, pointDataGrids = false;
     std::string distance = "plane";
     std::string sign = "solid";
+    std::string frame = "normalized";
     int threads = 0;
     unsigned seed = 0;
 };
@@ -52,6 +53,7 @@ int runConvert(const ConvertOptions& o) {
         throw Error(o.input + ": " + e.what());
     }
     volume.info.source = o.input;
+    volume.info.frame = o.frame;
     writeInfo(volume.info, *volume.grid);
     progress.done(std::to_string(volume.info.pointsFiltered) + " filtered, " +
                   std::to_string(volume.info.surfacePoints) + " surface points, " +
@@ -97,8 +99,16 @@ std::function<int()> setupConvert(CLI::App& app) {
                    "statistical outlier removal: threshold in standard deviations")
         ->capture_default_str()->check(CLI::PositiveNumber);
     app.add_flag("--no-filter", o->noFilter, "skip statistical outlier removal");
+    app.add_option("--margin", s.sdf.margin,
+                   "normalization margin: the cloud fills radius 1/margin (DeepSDF's preprocessing: 1.03)")
+        ->capture_default_str()->check(CLI::Range(1.0, 2.0));
     app.add_flag("--no-normalize", o->noNormalize,
                  "take coordinates as already normalized (inside the unit sphere)");
+    app.add_option("--frame", o->frame,
+                   "frame of the written grid: normalized (the unit sphere, DeepSDF's) or cloud (transform "
+                   "and values in the cloud's units and place: f(p) ~ -eps / scale at cloud points; "
+                   "docs/volume-format.md)")
+        ->capture_default_str()->check(CLI::IsMember({"normalized", "cloud"}));
     app.add_flag("--point-data-grids", o->pointDataGrids,
                  "store the points as OpenVDB point grids (as 0.1.0 did: for OpenVDB's point tools "
                  "and Houdini; pyopenvdb's readAll() then refuses the file) instead of Vec3S point "
