@@ -323,6 +323,9 @@ ShapeOutcome processShape(const PreprocessSettings& s, const ShapeId& shape,
             throw InputError(out.cloud + ": " + e.what());
         }
         volume.info.source = out.cloud;
+        // the surface points as a written volume keeps them: the same samples
+        // as `convert` then `sample` (the values beyond the band use them)
+        volume.surfacePoints = storedPoints(volume.surfacePoints, volume.info.voxelSize);
         const SdfSampler sampler(volume, interrupter);
         for (const std::string* f : {&files.samples, &files.normalization, &files.surface})
             makeDirectories(fs::path(*f).parent_path().string());

@@ -7,6 +7,8 @@
 
 #include <openvdb/tools/Interpolation.h>
 
+#include <nanoflann.hpp>
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -112,11 +114,51 @@ Eigen::Matrix3d copyRotation(int index, int count) {
 
 // --- the sampler ----------------------------------------------------------------
 
+namespace {
+struct SurfaceAdaptor {
+    const PointCloud* points;
+    std::size_t kdtree_get_point_count() const { return points->size(); }
+    double kdtree_get_pt(std::size_t i, std::size_t d) const { return (*points)[i][int(d)]; }
+    template <class B> bool kdtree_get_bbox(B&) const { return false; }
+};
+using SurfaceTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, SurfaceAdaptor>,
+                                                        SurfaceAdaptor, 3, std::uint32_t>;
+}  // namespace
+
 struct SdfSampler::Impl {
     const SdfVolume* volume = nullptr;
     TriangleMesh mesh;
     std::vector<double> cdf;  // inclusive prefix sums of triangle areas
     double area = 0;
+    /// P_s (the volume's surface points), for the true distance beyond the band
+    SurfaceAdaptor adaptor{nullptr};
+    std::unique_ptr<SurfaceTree> tree;
+    float band = 0;  ///< the grid's background: |value| == band means beyond the band
+
+    void buildTree() {
+        band = volume->grid->background();
+        if (volume->surfacePoints.empty()) return;  // then beyond-band values stay +-band
+        adaptor.points = &volume->surfacePoints;
+        tree = std::make_unique<SurfaceTree>(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+        tree->buildIndex();
+    }
+
+    /// The value at q (unrotated, normalized): the trilinear `v` inside the
+    /// band; beyond it (all eight corners at +-band, so v is exactly +-band)
+    /// eq. (1) from the surface points: dist = |q - nearest P_s| (what
+    /// dist(x) is there in either distance mode: PlaneDistance blends to
+    /// eq. (3) within a few spacings), sign from the volume,
+    /// f = dist - eps outside, -dist - eps inside, never inside the band.
+    float value(const Vec3& q, float v) const {
+        if (!tree || std::abs(v) < band) return v;
+        std::uint32_t index = 0;
+        double d2 = 0;
+        nanoflann::KNNResultSet<double, std::uint32_t> result(1);
+        result.init(&index, &d2);
+        tree->findNeighbors(result, q.data(), nanoflann::SearchParams());
+        const double d = std::sqrt(d2), eps = volume->info.eps;
+        return v > 0 ? float(std::max<double>(band, d - eps)) : float(-std::max<double>(band, d + eps));
+    }
 
     void buildTable() {
         cdf.resize(mesh.triangles.size());
@@ -160,6 +202,7 @@ SdfSampler::SdfSampler(const SdfVolume& volume, openvdb::util::NullInterrupter* 
         if (interrupter->wasInterrupted()) throw Interrupted();
     }
     impl_->buildTable();
+    impl_->buildTree();
 }
 
 SdfSampler::SdfSampler(const SdfVolume& volume, TriangleMesh surface)
@@ -169,6 +212,7 @@ SdfSampler::SdfSampler(const SdfVolume& volume, TriangleMesh surface)
     impl_->mesh = std::move(surface);
     if (impl_->mesh.triangles.empty()) throw InputError("the zero-level mesh has no triangles");
     impl_->buildTable();
+    impl_->buildTree();
 }
 
 SdfSampler::~SdfSampler() = default;
@@ -182,7 +226,7 @@ double SdfSampler::value(const Vec3& x) const {
     const openvdb::FloatGrid& grid = *impl_->volume->grid;
     const openvdb::FloatGrid::ConstAccessor accessor = grid.getConstAccessor();
     Sampler sampler(accessor, grid.transform());  // keeps a reference to the accessor
-    return sampler.wsSample(openvdb::Vec3d(x.x(), x.y(), x.z()));
+    return impl_->value(x, sampler.wsSample(openvdb::Vec3d(x.x(), x.y(), x.z())));
 }
 
 void trilinearValues(const SdfVolume& volume, const double* xyz, std::size_t count, float* out,
@@ -240,7 +284,7 @@ SdfSamples SdfSampler::sample(const SampleSettings& settings, int rotation, int 
             // (Looking values up in leaf order instead was measured: no faster.)
             auto emit = [&](const Vec3& x) {
                 const Vec3 q = Rinv * x;
-                const float v = sampler.wsSample(openvdb::Vec3d(q.x(), q.y(), q.z()));
+                const float v = impl_->value(q, sampler.wsSample(openvdb::Vec3d(q.x(), q.y(), q.z())));
                 std::vector<float>& side = v > 0.0f ? out.pos : out.neg;
                 side.insert(side.end(), {float(x.x()), float(x.y()), float(x.z()), v});
             };
@@ -370,10 +414,15 @@ std::vector<CopyCounts> writeSampleFiles(const SdfSampler& sampler, const Sample
             break;
         }
         case 1: writeNormalization(tmp, info, p.copy, rotations); break;
-        case 2:
-            writeCloudPly(tmp, sampler.surfacePoints(settings.surfaceCount, settings.seed, p.copy,
-                                                     rotations));
+        case 2: {
+            // DeepSDF's SurfaceSamples are in the shape's own frame: its
+            // evaluate.py maps the reconstruction by x = n / scale - offset
+            // before the Chamfer distance
+            PointCloud points = sampler.surfacePoints(settings.surfaceCount, settings.seed, p.copy, rotations);
+            for (Vec3& x : points) x = x / info.scale - info.offset;
+            writeCloudPly(tmp, points);
             break;
+        }
         }
     }
     std::vector<std::string> committed;

@@ -335,10 +335,11 @@ TEST(Sample, WritesSamplesNormalizationAndSurfaceForEveryCopy) {
         EXPECT_EQ(norm["keys"].size(), j == 0 ? 2u : 3u);  // rotated copies carry "rotation"
         const PointCloud surface = readCloud(dir.file("a" + nn + ".ply"));
         ASSERT_EQ(surface.size(), 500u);
-        // each copy draws its own points (more information for training), rotated
+        // each copy draws its own points (more information for training), rotated,
+        // in the cloud's frame: x = n / scale - offset (DeepSDF's SurfaceSamples)
         const PointCloud expected = sampler.surfacePoints(500, 0, j, 4);
-        EXPECT_NEAR((surface[0] - expected[0]).norm(), 0.0, 1e-6);
-        EXPECT_NEAR((surface[499] - expected[499]).norm(), 0.0, 1e-6);
+        for (std::size_t k : {std::size_t(0), std::size_t(499)})
+            EXPECT_NEAR((surface[k] - (expected[k] / v.info.scale - v.info.offset)).norm(), 0.0, 1e-5);
     }
     const auto sum = python("samples_summary.py",
                             dir.file("a_rot01.npz") + " --sphere 0.5 0 0 0 --band 0.1");
@@ -409,8 +410,8 @@ struct Agreement {
     double jumps = 0;       ///< share of samples with a sign jump in their voxel
 };
 
-/// Near-surface samples against f(x) clamped to the band (the volume holds
-/// +-band beyond it). Where vis(x) changes between the 8 voxel centres
+/// Near-surface samples against f(x) (the volume holds +-band beyond the
+/// band; the sampler gives f there from the surface points). Where vis(x) changes between the 8 voxel centres
 /// around x, f jumps by 2 dist(x) and no interpolation of voxel values can
 /// follow it: `continuous` leaves those out, `all` does not.
 Agreement agreement(const PointCloud& cloud, const ConvertSettings& settings, std::size_t checked) {
@@ -422,14 +423,15 @@ Agreement agreement(const PointCloud& cloud, const ConvertSettings& settings, st
     s.nearFraction = 1.0;  // only near-surface samples
     const SdfSamples out = sampler.sample(s);
     const auto all = rows(out);
-    const double band = volume.info.band, voxel = volume.info.voxelSize;
+    const double voxel = volume.info.voxelSize;
     const openvdb::math::Transform& xf = volume.grid->transform();
     std::size_t good = 0, n = 0, smooth = 0, smoothGood = 0;
     int hint = 0;
     for (std::size_t i = 0; i < all.size(); i += 2, ++n) {  // every other: half the work
         const Vec3 x(all[i][0], all[i][1], all[i][2]);
         const int sign = sdf.sign(x, &hint);
-        const double f = std::clamp(sign * sdf.distance(x) - settings.sdf.eps, -band, band);
+        // beyond the band the samples carry the true f (SdfSampler), not +-band
+        const double f = sign * sdf.distance(x) - settings.sdf.eps;
         const bool ok = std::abs(f - all[i][3]) <= voxel;
         good += ok;
         const openvdb::Vec3d q = xf.worldToIndex(openvdb::Vec3d(x.x(), x.y(), x.z()));
@@ -519,7 +521,8 @@ TEST(SampleCli, WritesWhatNumpyAndDeepSdfExpect) {
     EXPECT_EQ(n["offset"]["shape"], nlohmann::json({3}));
     EXPECT_EQ(n["scale"]["shape"], nlohmann::json({1}));
     EXPECT_EQ(readCloud(dir.file("s.ply")).size(), 1000u);
-    // on the zero level set of the eps-inflated unit sphere, in normalized units (the
+    // on the zero level set of the eps-inflated unit sphere, in the cloud's units
+    // (here about the normalized ones: the cloud is the unit sphere; the
     // exact sheet depends on the sign test near the surface; never outside 1 + eps)
     for (const Vec3& p : readCloud(dir.file("s.ply"))) {
         ASSERT_LT(p.norm(), 1.02 + 0.0313);
@@ -594,5 +597,101 @@ TEST(SampleCli, BadInputOneErrorLineAndNothingWritten) {
         EXPECT_EQ(lines(r.err), 1) << args << "\n" << r.err;
         EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << args << "\n" << r.err;
         EXPECT_TRUE(listDir(dir.file("out")).empty()) << args;
+    }
+}
+
+// --- beyond the band, and the frame of SurfaceSamples (issue 14) -------------------
+
+namespace {
+
+/// The unit-sphere cloud at radius 12.5 around (40, -7, 3): cloud units far from normalized.
+PointCloud offsetSphereCloud(int n) {
+    PointCloud cloud = unitSphereCloud(n);
+    for (Vec3& p : cloud) p = 12.5 * p + Vec3(40.0, -7.0, 3.0);
+    return cloud;
+}
+
+SdfVolume sphereCloudVolume(const PointCloud& cloud, int resolution = 64) {
+    ConvertSettings s;
+    s.volume.resolution = resolution;
+    s.sdf.visibility.views = 20;
+    SdfVolume v = convertCloud(cloud, s);
+    v.surfacePoints = storedPoints(v.surfacePoints, v.info.voxelSize);  // as a file keeps them
+    return v;
+}
+
+}  // namespace
+
+TEST(SampleEndToEnd, SamplesBeyondTheBandCarryTheirTrueDistance) {
+    const SdfVolume v = sphereCloudVolume(offsetSphereCloud(20000));
+    const SdfSampler sampler(v);
+    SampleSettings s;
+    s.count = 6000;
+    s.nearFraction = 0.0;  // uniform in the cube: most lie beyond the band
+    const auto all = rows(sampler.sample(s));
+    const double band = v.info.band, eps = v.info.eps;
+    std::size_t atBand = 0, beyond = 0;
+    double worstNearest = 0, worstAnalytic = 0;
+    for (const Vec4f& q : all) {
+        const Vec3 x(q[0], q[1], q[2]);
+        if (std::abs(q[3]) == float(band)) ++atBand;
+        if (std::abs(q[3]) <= band + 1e-6) continue;
+        ++beyond;
+        double d2 = 1e300;  // brute force over P_s
+        for (const Vec3& p : v.surfacePoints) d2 = std::min(d2, (p - x).squaredNorm());
+        const double d = std::sqrt(d2), f = q[3] > 0 ? d - eps : -d - eps;
+        worstNearest = std::max(worstNearest, std::abs(f - q[3]));
+        // the sphere's own: |x| - 1 - eps (the points lie on it; spacing ~0.025)
+        worstAnalytic = std::max(worstAnalytic, std::abs(x.norm() - 1.0 - eps - q[3]));
+    }
+    std::printf("[ result ] %zu uniform samples: %zu beyond the band, %zu exactly at +-band; "
+                "|f - (dist to P_s -+ eps)| max %.2g, |f - analytic| max %.4f\n",
+                all.size(), beyond, atBand, worstNearest, worstAnalytic);
+    EXPECT_GT(beyond, all.size() * 2 / 5);  // the cube outside the sphere and its band: ~46%
+    EXPECT_LT(atBand, all.size() / 200);  // was 7.7% of DeepSDF's mix in the issue, all beyond
+    EXPECT_LT(worstNearest, 1e-6);
+    EXPECT_LT(worstAnalytic, 0.03);
+    // the same bytes whatever the thread count
+    SampleSettings t;
+    t.count = 30000;
+    t.seed = 9;
+    SdfSamples one;
+    {
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
+        one = sampler.sample(t);
+    }
+    const SdfSamples many = sampler.sample(t);
+    EXPECT_EQ(one.pos, many.pos);
+    EXPECT_EQ(one.neg, many.neg);
+    // value() is what sample() gives
+    const Vec3 corner(0.9, 0.9, 0.9);
+    EXPECT_NEAR(sampler.value(corner), corner.norm() - 1.0 - eps, 0.03);
+}
+
+TEST(SampleEndToEnd, SurfaceSamplesAreInTheCloudsFrameAsDeepSdfsEvaluateExpects) {
+    ScratchDir dir;
+    const PointCloud cloud = offsetSphereCloud(20000);
+    const SdfVolume v = sphereCloudVolume(cloud);
+    const SdfSampler sampler(v);
+    SampleSettings s;
+    s.count = 1000;
+    s.surfaceCount = 2000;
+    const int K = 4;
+    writeSampleFiles(sampler, s, {"", "", dir.file("s.ply")}, K);
+    for (int j = 0; j < K; ++j) {
+        const PointCloud points = readCloud(rotatedPath(dir.file("s.ply"), j, K));
+        ASSERT_EQ(points.size(), 2000u);
+        const Eigen::Matrix3d R = copyRotation(j, K);
+        double worstRadius = 0, worstLevel = 0;
+        for (const Vec3& x : points) {
+            // the cloud's sphere (radius 12.5 + eps in cloud units around its centre),
+            // rotated about that centre for copy j
+            worstRadius = std::max(worstRadius, std::abs((x - Vec3(40, -7, 3)).norm() - 12.5 * (1 + v.info.eps)));
+            // DeepSDF's evaluate.py: normalized = (x + offset) * scale, here of copy j
+            const Vec3 n = (x + v.info.offset) * v.info.scale;
+            worstLevel = std::max(worstLevel, std::abs(sampler.value(R.transpose() * n)));
+        }
+        EXPECT_LT(worstRadius, 12.5 * 0.03) << "copy " << j;
+        EXPECT_LT(worstLevel, 0.1 * v.info.voxelSize) << "copy " << j;  // on the zero level set
     }
 }

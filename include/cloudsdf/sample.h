@@ -8,7 +8,12 @@
 // twice by isotropic Gaussian noise of variance 0.005 and 0.0005 (per axis;
 // std = sqrt(variance)). The rest are uniform in the cube [-1,1]^3. Each
 // sample's value is the volume's trilinear interpolation (OpenVDB BoxSampler)
-// at that point: exact f(x) within the band, +-band beyond it.
+// at that point within the band; beyond it (where the volume holds only
+// +-band) its true f of eq. (1) from the volume's surface points P_s:
+// dist - eps outside, -(dist + eps) inside, dist = |x - nearest P_s| (what
+// both distance modes are that far from the cloud), the sign the volume's,
+// never less than band in magnitude. A volume without stored surface points
+// (synthetic ones) keeps +-band there.
 //
 //     SdfSampler sampler(readVolume("plant.vdb"));        // extracts the mesh once
 //     SdfSamples s = sampler.sample(SampleSettings{});
@@ -81,6 +86,8 @@ public:
     /// Extracts the zero level set (extractMesh, normalized units).
     /// @throw InputError no "sdf" grid, or no zero level set (an empty or
     ///        all-one-sign volume); Interrupted
+    /// The volume's surface points (readVolume with points) give the values
+    /// beyond the band; without them those stay +-band.
     explicit SdfSampler(const SdfVolume& volume,
                         openvdb::util::NullInterrupter* interrupter = nullptr);
     /// With the zero-level mesh passed in (normalized units).
@@ -103,7 +110,8 @@ public:
     PointCloud surfacePoints(std::uint64_t count, std::uint64_t seed, int rotation = 0,
                              int rotations = 1) const;
 
-    /// The volume's trilinear value at x (normalized units, unrotated).
+    /// The value sample() gives at x (normalized units, unrotated): the
+    /// volume's trilinear value in the band, the true f beyond it.
     double value(const Vec3& x) const;
 
     const SdfVolume& volume() const;
@@ -142,7 +150,11 @@ std::string rotatedPath(const std::string& path, int rotation, int rotations);
 struct SampleFiles {
     std::string samples;        ///< .npz of pos/neg
     std::string normalization;  ///< .npz NormalizationParameters
-    std::string surface;        ///< .ply SurfaceSamples
+    /// .ply SurfaceSamples: surfacePoints() of the copy in the cloud's units,
+    /// x = n / scale - offset (DeepSDF's frame for them: its evaluate.py
+    /// maps the reconstructed mesh so before the Chamfer distance). A
+    /// rotated copy's are the cloud rotated about its centre -offset.
+    std::string surface;
 };
 
 /// The files of every copy (rotatedPath of each non-empty path).

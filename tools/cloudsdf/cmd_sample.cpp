@@ -42,7 +42,8 @@ int runSample(const SampleOptions& o) {
     Progress progress(o.quiet);
 
     progress.phase("Loading " + o.input);
-    const SdfVolume volume = readVolume(o.input);
+    // with its points: the surface points give the values beyond the band
+    const SdfVolume volume = readVolume(o.input, true);
     progress.done(std::to_string(volume.grid->activeVoxelCount()) + " band voxels");
 
     progress.phase("Extracting the zero level set");
@@ -72,7 +73,8 @@ std::function<int()> setupSample(CLI::App& app) {
     app.add_option("--normalization", o->files.normalization,
                    "also write DeepSDF's NormalizationParameters .npz (offset, scale) here");
     app.add_option("--surface", o->files.surface,
-                   "also write SurfaceSamples .ply (points on the zero level set, normalized) here");
+                   "also write SurfaceSamples .ply (points on the zero level set, in the cloud's units and "
+                   "place as DeepSDF's evaluate.py expects: x = n / scale - offset) here");
     app.add_option("--count", s.count, "samples in all (DeepSDF: 500000)")->capture_default_str();
     app.add_option("--near-fraction", s.nearFraction,
                    "share of samples near the zero level set (DeepSDF: 47/50)")
