@@ -125,8 +125,24 @@ TEST(PreprocessCli, WritesTheTreeListsFailuresAndResumes) {
     EXPECT_TRUE(s["neg_all_nonpositive"].get<bool>());
     const auto n = python("normalization_summary.py", data + "/NormalizationParameters/test/plants/a.npz");
     for (int i = 0; i < 3; ++i) EXPECT_NEAR(n["offset"]["values"][i].get<double>(), -5.0, 0.05);
-    EXPECT_NEAR(n["scale"]["values"][0].get<double>(), 0.5, 0.02);  // radius 2 -> unit sphere
-    EXPECT_EQ(readCloud(data + "/SurfaceSamples/test/plants/a.ply").size(), 200u);
+    // radius 2 -> radius 1 / 1.03 (DeepSDF's margin, preprocess's default)
+    EXPECT_NEAR(n["scale"]["values"][0].get<double>(), 0.5 / 1.03, 0.005);
+    const PointCloud surface = readCloud(data + "/SurfaceSamples/test/plants/a.ply");
+    EXPECT_EQ(surface.size(), 200u);
+    for (const Vec3& p : surface)  // in the cloud's frame: around (5, 5, 5), radius 2 + eps
+        ASSERT_NEAR((p - Vec3(5, 5, 5)).norm(), 2.0 * (1 + 1.03 * 0.02), 0.08) << p.transpose();
+
+    // exactly what convert --margin 1.03 and sample write
+    const std::string vdb = src.dir.file("a.vdb");
+    RunResult c = runCli("convert -q " + src.root + "/plants/a.ply -o " + vdb +
+                         " --resolution 32 --views 12 --margin 1.03");
+    ASSERT_EQ(c.exitCode, 0) << c.err;
+    RunResult m = runCli("sample -q " + vdb + " -o " + src.dir.file("a.npz") + " --count 4000 --surface-count 200" +
+                         " --normalization " + src.dir.file("a_norm.npz") + " --surface " + src.dir.file("a.ply"));
+    ASSERT_EQ(m.exitCode, 0) << m.err;
+    EXPECT_EQ(readText(src.dir.file("a.npz")), readText(data + "/SdfSamples/test/plants/a.npz"));
+    EXPECT_EQ(readText(src.dir.file("a_norm.npz")), readText(data + "/NormalizationParameters/test/plants/a.npz"));
+    EXPECT_EQ(readText(src.dir.file("a.ply")), readText(data + "/SurfaceSamples/test/plants/a.ply"));
 
     // a second run does no work: every finished shape is skipped, files untouched
     const auto before = fs::last_write_time(data + "/SdfSamples/test/plants/a.npz");

@@ -89,6 +89,18 @@ Shard parseShard(const std::string& text, int shards = 0, std::string* note = nu
 /// The instances of one shard, in order. @throw ValueError bad shard
 std::vector<ShapeId> shardShapes(const std::vector<ShapeId>& sorted, const Shard& shard);
 
+/// DeepSDF's normalization margin: its ComputeNormalizationParameters
+/// (src/Utils.cpp) scales shapes to radius 1 / 1.03. docs/deepsdf.md
+/// measures why `preprocess` uses it and `convert` does not.
+constexpr double kDeepSdfMargin = 1.03;
+
+/// The conversion settings of `preprocess`: the defaults, with DeepSDF's margin.
+inline ConvertSettings deepSdfConvertSettings() {
+    ConvertSettings s;
+    s.sdf.margin = kDeepSdfMargin;
+    return s;
+}
+
 struct PreprocessSettings {
     std::string source;    ///< folder of clouds (see findCloud)
     std::string split;     ///< split .json
@@ -96,7 +108,8 @@ struct PreprocessSettings {
     /// Output dataset folder; "" uses the split's dataset key (what DeepSDF's
     /// loader joins with the split), else this name replaces it (DeepSDF's --name).
     std::string name;
-    ConvertSettings convert;
+    /// {deepSdfConvertSettings(): margin 1.03, the rest convert's defaults}
+    ConvertSettings convert = deepSdfConvertSettings();
     SampleSettings sample;
     int rotations = 1;     ///< copies about z per shape {1}; 1 .. 1000
     int jobs = 1;          ///< shapes at once {1}; >= 1

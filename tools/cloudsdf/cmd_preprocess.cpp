@@ -159,6 +159,9 @@ std::function<int()> setupPreprocess(CLI::App& app) {
     app.add_option("--band", s.convert.volume.band,
                    "half-width of the band, normalized units (0: 0.1 + eps + 2 voxels)")
         ->capture_default_str()->check(CLI::Range(0.0, 2.0));
+    app.add_option("--margin", s.convert.sdf.margin,
+                   "normalization margin: shapes fill radius 1/margin (DeepSDF's own preprocessing: 1.03)")
+        ->capture_default_str()->check(CLI::Range(1.0, 2.0));
     app.add_flag("--no-filter", o->noFilter, "skip statistical outlier removal");
     // sampling
     SampleSettings& m = s.sample;
