@@ -200,6 +200,8 @@ def test_cloud_frame_round_trip(tmp_path):
     np.savetxt(tmp_path / "s.xyz", pts)
     cli("convert", tmp_path / "s.xyz", "-q", *CLI_SETTINGS, "--frame", "cloud", "-o", tmp_path / "c.vdb")
     cli("convert", tmp_path / "s.xyz", "-q", *CLI_SETTINGS, "-o", tmp_path / "n.vdb")
+    grids, _ = vdb.readAll(str(tmp_path / "c.vdb"))  # every grid still one pyopenvdb reads
+    assert [x.name for x in grids] == ["sdf", "source_points", "surface_points"]
     g = vdb.read(str(tmp_path / "c.vdb"), "sdf")
     assert g.metadata["frame"] == "cloud"
     scale = g.metadata["scale"]
