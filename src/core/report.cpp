@@ -43,6 +43,8 @@ std::string volumeReportJson(const SdfVolume& v, const std::string& file, int in
     j["plane_blend_end"] = plane.blendEnd;
     j["plane_cover"] = plane.cover;
     j["query_margin"] = i.settings.sdf.queryMargin;
+    j["margin"] = i.settings.sdf.margin;
+    j["frame"] = i.frame;  // of the file: "cloud" = transform and values in cloud units
     j["points_in"] = i.pointsIn;
     j["points_filtered"] = i.pointsFiltered;
     j["surface_points"] = i.surfacePoints;

@@ -235,6 +235,55 @@ SdfVolume convertCloud(const PointCloud& raw, const ConvertSettings& settings,
 }
 
 // ---------------------------------------------------------------------------
+// Frames
+
+const std::string& checkFrame(const std::string& frame) {
+    if (frame != "normalized" && frame != "cloud")
+        throw ValueError("frame must be normalized or cloud (got '" + frame + "')");
+    return frame;
+}
+
+namespace {
+
+/// The cloud frame's transform of a grid whose normalized transform is
+/// linear(cell) translated by `shift` * cell: x = (n) / scale - offset.
+openvdb::math::Transform::Ptr cloudTransform(const VolumeInfo& info, double cell, double shift) {
+    auto t = openvdb::math::Transform::createLinearTransform(cell / info.scale);
+    t->postTranslate(openvdb::Vec3d(shift * cell / info.scale) -
+                     openvdb::Vec3d(info.offset.x(), info.offset.y(), info.offset.z()));
+    return t;
+}
+
+openvdb::math::Transform::Ptr normalizedSdfTransform(double voxel) {
+    auto t = openvdb::math::Transform::createLinearTransform(voxel);
+    t->postTranslate(openvdb::Vec3d(0.5 * voxel));  // as buildVolume's
+    return t;
+}
+
+/// Every value of `grid` (voxels, tiles, background) times `factor`, in double.
+void scaleValues(FloatGrid& grid, double factor) {
+    for (auto it = grid.tree().beginValueAll(); it; ++it) it.setValue(float(double(*it) * factor));
+    grid.tree().root().setBackground(float(double(grid.background()) * factor), false);
+}
+
+}  // namespace
+
+openvdb::FloatGrid::Ptr gridInFrame(const SdfVolume& volume, const std::string& frame) {
+    if (!volume.grid) throw ValueError("no grid");
+    checkFrame(frame);
+    if (frame == "normalized") {
+        FloatGrid::Ptr g = volume.grid->copy();  // shares the tree, own metadata
+        g->insertMeta("frame", openvdb::StringMetadata(frame));
+        return g;
+    }
+    FloatGrid::Ptr g = volume.grid->deepCopy();
+    scaleValues(*g, 1.0 / volume.info.scale);
+    g->setTransform(cloudTransform(volume.info, volume.info.voxelSize(), 0.5));
+    g->insertMeta("frame", openvdb::StringMetadata(frame));
+    return g;
+}
+
+// ---------------------------------------------------------------------------
 // Metadata
 
 namespace {
@@ -318,6 +367,9 @@ void forEachStored(Info& i, Visit&& visit) {
     visit("plane_blend_end", s.sdf.plane.blendEnd, Key::Optional);
     visit("plane_cover", s.sdf.plane.cover, Key::Optional);
     visit("query_margin", s.sdf.queryMargin, Key::Optional);
+    // not stored before issue 14: the normalization's margin, the grid's frame
+    visit("margin", s.sdf.margin, Key::Optional);
+    visit("frame", i.frame, Key::Optional);
     visit("points_in", i.pointsIn, Key::Required);
     visit("points_filtered", i.pointsFiltered, Key::Required);
     visit("surface_points", i.surfacePoints, Key::Required);
@@ -358,6 +410,10 @@ VolumeInfo readInfo(const openvdb::GridBase& g) {
         throw InputError("volume metadata 'voxel_size' is not 2 / resolution");
     if (!(i.band() < 4.0)) throw InputError("volume metadata 'band' is not below 4 normalized units");
     if (!std::isfinite(i.eps())) throw InputError("volume metadata 'eps' is not finite");
+    if (!(i.settings.sdf.margin >= 1.0 && i.settings.sdf.margin <= 2.0))
+        throw InputError("volume metadata 'margin' is outside 1 .. 2");
+    if (i.frame != "normalized" && i.frame != "cloud")
+        throw InputError("volume metadata 'frame' is '" + i.frame.substr(0, 40) + "' (normalized or cloud)");
     return i;
 }
 
@@ -393,7 +449,8 @@ void makeUuidDeterministic(const std::string& path) {
     f.write(text, len);
 }
 
-openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double voxel, const char* name) {
+openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double voxel, const char* name,
+                                              const VolumeInfo* cloudFrame = nullptr) {
     std::vector<openvdb::Vec3R> positions;
     positions.reserve(points.size());
     for (const Vec3& p : points) positions.emplace_back(p.x(), p.y(), p.z());
@@ -403,6 +460,9 @@ openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double v
     auto grid = openvdb::points::createPointDataGrid<openvdb::points::NullCodec,
                                                      openvdb::points::PointDataGrid>(*index, wrapper, *transform);
     grid->setName(name);
+    // the same cells and offsets, placed in the cloud's units (readVolume
+    // decodes them with the normalized cell)
+    if (cloudFrame) grid->setTransform(cloudTransform(*cloudFrame, voxel, 0.0));
     return grid;
 }
 
@@ -423,10 +483,14 @@ Vec3 cellPoint(const openvdb::math::Transform& xform, const Coord& cell, const o
     return Vec3(w.x(), w.y(), w.z());
 }
 
-PointCloud readPoints(const openvdb::points::PointDataGrid& grid) {
+/// `cell` > 0: decode with linear(cell) instead of the grid's transform (a
+/// cloud-frame file's point grids).
+PointCloud readPoints(const openvdb::points::PointDataGrid& grid, double cell = 0) {
     PointCloud points;
     points.reserve(std::size_t(openvdb::points::pointCount(grid.tree())));
-    forEachPoint(grid, [&](const Coord& c, const openvdb::Vec3f& o) { points.push_back(cellPoint(grid.transform(), c, o)); });
+    const auto own = openvdb::math::Transform::createLinearTransform(cell > 0 ? cell : 1.0);
+    const openvdb::math::Transform& xform = cell > 0 ? *own : grid.transform();
+    forEachPoint(grid, [&](const Coord& c, const openvdb::Vec3f& o) { points.push_back(cellPoint(xform, c, o)); });
     return points;
 }
 
@@ -443,7 +507,8 @@ Coord listLeafOrigin(std::uint64_t leaf) {
                  int(8 * (leaf / (kListLeavesPerAxis * kListLeavesPerAxis))));
 }
 
-openvdb::Vec3SGrid::Ptr pointList(const PointCloud& points, double voxel, const char* name) {
+openvdb::Vec3SGrid::Ptr pointList(const PointCloud& points, double voxel, const char* name,
+                                  const VolumeInfo* cloudFrame = nullptr) {
     const auto grid = pointGrid(points, voxel, name);
     auto list = openvdb::Vec3SGrid::create(openvdb::Vec3f(0));
     list->setName(name);
@@ -451,6 +516,11 @@ openvdb::Vec3SGrid::Ptr pointList(const PointCloud& points, double voxel, const 
     // by all its grids (Blender) see the volume's cube
     auto xform = openvdb::math::Transform::createLinearTransform(2.0 / (8.0 * kListLeavesPerAxis));
     xform->postTranslate(openvdb::Vec3d(-1.0));
+    if (cloudFrame) {  // the cube's place in the cloud's units
+        const VolumeInfo& i = *cloudFrame;
+        xform = openvdb::math::Transform::createLinearTransform(2.0 / (8.0 * kListLeavesPerAxis) / i.scale);
+        xform->postTranslate(openvdb::Vec3d(-1.0 / i.scale) - openvdb::Vec3d(i.offset.x(), i.offset.y(), i.offset.z()));
+    }
     list->setTransform(xform);
     auto& tree = list->tree();
     std::uint64_t slot = 0;
@@ -521,14 +591,15 @@ void writeVolume(const std::string& path, const SdfVolume& volume, PointStorage 
         // "sdf" first in the file and by name: readers list the grids sorted
         // by name (OpenVDB's File), Blender shows the first
         openvdb::GridPtrVec grids;
-        grids.push_back(volume.grid);
+        grids.push_back(gridInFrame(volume, volume.info.frame));
         const double cell = 4 * volume.info.voxelSize();
+        const VolumeInfo* cloud = volume.info.frame == "cloud" ? &volume.info : nullptr;
         if (storage == PointStorage::Lists) {
-            if (!volume.surfacePoints.empty()) grids.push_back(pointList(volume.surfacePoints, cell, "surface_points"));
-            if (!volume.cloudPoints.empty()) grids.push_back(pointList(volume.cloudPoints, cell, "source_points"));
+            if (!volume.surfacePoints.empty()) grids.push_back(pointList(volume.surfacePoints, cell, "surface_points", cloud));
+            if (!volume.cloudPoints.empty()) grids.push_back(pointList(volume.cloudPoints, cell, "source_points", cloud));
         } else {
-            if (!volume.surfacePoints.empty()) grids.push_back(pointGrid(volume.surfacePoints, cell, "surface_points"));
-            if (!volume.cloudPoints.empty()) grids.push_back(pointGrid(volume.cloudPoints, cell, "points"));
+            if (!volume.surfacePoints.empty()) grids.push_back(pointGrid(volume.surfacePoints, cell, "surface_points", cloud));
+            if (!volume.cloudPoints.empty()) grids.push_back(pointGrid(volume.cloudPoints, cell, "points", cloud));
         }
         openvdb::io::File file(out.tempPath());
         file.write(grids);
@@ -578,6 +649,30 @@ void checkActiveRegion(const std::string& path, const FloatGrid& grid, const Vol
         throw InputError(path + ": the 'sdf' grid's transform does not match its voxel_size metadata");
 }
 
+/// A cloud-frame grid (gridInFrame) checked and turned back into the
+/// normalized one: its transform must be exactly what offset, scale and
+/// voxel_size give (else it is refused: a grid placed elsewhere would be
+/// read with wrong distances), its values are multiplied by scale.
+void toNormalizedFrame(const std::string& path, FloatGrid& grid, const VolumeInfo& info) {
+    const openvdb::math::Transform& t = grid.transform();
+    const auto expected = cloudTransform(info, info.voxelSize(), 0.5);
+    bool ok = t.isLinear() && grid.hasUniformVoxels();
+    if (ok) {
+        const double v = expected->voxelSize()[0];
+        ok = std::abs(grid.voxelSize()[0] - v) <= 1e-9 * v;
+        for (const Coord& c : {Coord(0), Coord(info.resolution())}) {
+            const openvdb::Vec3d a = t.indexToWorld(c), b = expected->indexToWorld(c);
+            const double tol = 1e-9 * (std::abs(b[0]) + std::abs(b[1]) + std::abs(b[2]) + v * info.resolution());
+            ok = ok && (a - b).length() <= tol;
+        }
+    }
+    if (!ok)
+        throw InputError(path + ": the 'sdf' grid's transform does not match its cloud frame "
+                                "(offset, scale and voxel_size metadata)");
+    scaleValues(grid, info.scale);
+    grid.setTransform(normalizedSdfTransform(info.voxelSize()));
+}
+
 }  // namespace
 
 SdfVolume readVolume(const std::string& path, bool withPoints) {
@@ -607,6 +702,7 @@ SdfVolume readVolume(const std::string& path, bool withPoints) {
         } catch (const InputError& e) {
             throw InputError(path + ": " + e.what());
         }
+        if (volume.info.frame == "cloud") toNormalizedFrame(path, *volume.grid, volume.info);
         checkActiveRegion(path, *volume.grid, volume.info);
         if (withPoints) {
             // point lists (Vec3SGrid) or, in older files, OpenVDB point grids
@@ -620,7 +716,7 @@ SdfVolume readVolume(const std::string& path, bool withPoints) {
                         throw InputError(path + ": " + e.what());
                     }
                 } else if (auto pts = openvdb::gridPtrCast<openvdb::points::PointDataGrid>(g)) {
-                    into = readPoints(*pts);
+                    into = readPoints(*pts, volume.info.frame == "cloud" ? 4 * volume.info.voxelSize() : 0.0);
                 }
             };
             stored("surface_points", volume.surfacePoints);

@@ -19,6 +19,7 @@ struct ConvertCommand {
     std::string input, output;
     ConvertOptions convert;
     bool quiet = false, pointDataGrids = false;
+    std::string frame = "normalized";
     int threads = 0;
 };
 
@@ -35,6 +36,7 @@ int runConvert(const ConvertCommand& o) {
     progress.phase("Converting");
     SdfVolume volume = namingInput(o.input, [&] { return convertCloud(cloud, s, &progress); });
     volume.info.source = o.input;
+    volume.info.frame = o.frame;
     writeInfo(volume.info, *volume.grid);
     progress.done(std::to_string(volume.info.pointsFiltered) + " filtered, " +
                   std::to_string(volume.info.surfacePoints) + " surface points, " +
@@ -51,6 +53,11 @@ std::function<int()> setupConvert(CLI::App& app) {
     app.add_option("input", o->input, "point cloud (.ply .pcd .xyz .txt .csv .pts)")->required();
     app.add_option("-o,--output", o->output, "output volume (.vdb)")->required();
     bindConvert(app, o->convert);
+    app.add_option("--frame", o->frame,
+                   "frame of the written grid: normalized (the unit sphere, DeepSDF's) or cloud (transform "
+                   "and values in the cloud's units and place: f(p) ~ -eps / scale at cloud points; "
+                   "docs/volume-format.md)")
+        ->capture_default_str()->check(CLI::IsMember({"normalized", "cloud"}));
     app.add_flag("--point-data-grids", o->pointDataGrids,
                  "store the points as OpenVDB point grids (as 0.1.0 did: for OpenVDB's point tools "
                  "and Houdini; pyopenvdb's readAll() then refuses the file) instead of Vec3S point "

@@ -145,7 +145,8 @@ std::function<int()> setupPreprocess(CLI::App& app) {
     app.add_flag("--list", o->list, "print this shard's shapes and their clouds, do nothing else");
     app.add_option("--write-split", o->writeSplit,
                    "also write the split of the output names (with _rotNN under --rotations)");
-    bindConvert(app, o->convert);  // every option of `convert`
+    o->convert.settings = s.convert;  // convert's defaults, DeepSDF's margin (preprocess.h)
+    bindConvert(app, o->convert);     // every option of `convert`
     // sampling
     SampleSettings& m = s.sample;
     app.add_option("--count", m.count, "samples per shape (DeepSDF: 500000)")->capture_default_str();

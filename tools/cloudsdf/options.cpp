@@ -46,6 +46,9 @@ void bindConvert(CLI::App& app, ConvertOptions& o) {
                    "statistical outlier removal: threshold in standard deviations")
         ->capture_default_str()->check(CLI::PositiveNumber);
     app.add_flag("--no-filter", o.noFilter, "skip statistical outlier removal");
+    app.add_option("--margin", s.sdf.margin,
+                   "normalization margin: the cloud fills radius 1/margin (DeepSDF's preprocessing: 1.03)")
+        ->capture_default_str()->check(CLI::Range(1.0, 2.0));
     app.add_flag("--no-normalize", o.noNormalize,
                  "take coordinates as already normalized (inside the unit sphere)");
 }
