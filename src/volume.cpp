@@ -533,8 +533,11 @@ void checkActiveRegion(const std::string& path, const FloatGrid& grid, const Vol
 
 SdfVolume readVolume(const std::string& path, bool withPoints) {
     openvdb::initialize();
-    // Lengths and offsets checked before OpenVDB follows them (src/vdb_check.cpp).
-    detail::checkVdbStructure(path);
+    // Lengths and offsets checked before OpenVDB follows them, the trees of
+    // the grids read here included (src/vdb_check.cpp).
+    static const std::vector<std::string> kSdf{"sdf"};
+    static const std::vector<std::string> kAll{"sdf", "surface_points", "source_points", "points"};
+    detail::checkVdbStructure(path, withPoints ? kAll : kSdf);
     SdfVolume volume;
     try {
         openvdb::io::File file(path);
