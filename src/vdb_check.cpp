@@ -18,6 +18,7 @@
 #include "cloudsdf/error.h"
 
 #include <openvdb/io/Compression.h>
+#include <openvdb/points/StreamCompression.h>
 
 #include <array>
 #include <cctype>
@@ -41,9 +42,10 @@ struct Cursor {
     const std::string& data;
     uint64_t pos = 0;
     uint64_t end = 0;  ///< bytes past this do not belong to what is being read
+    std::string context = {};  ///< "grid 'sdf': " while in a grid's stream
 
     [[noreturn]] void fail(const std::string& what) const {
-        throw InputError(path + ": not a valid OpenVDB file: " + what + " (at byte " +
+        throw InputError(path + ": not a valid OpenVDB file: " + context + what + " (at byte " +
                          std::to_string(pos) + " of " + std::to_string(data.size()) + ")");
     }
     void need(uint64_t n, const char* what) const {
@@ -192,14 +194,13 @@ struct Mask {
 };
 
 struct TreeWalk {
-    Cursor& c;
-    const std::string grid;  ///< "grid 'sdf'"
+    Cursor& c;  ///< its context names the grid
     const TreeType type;
     const uint32_t compression;
     const bool half;
     std::vector<Mask> leaves;  ///< value masks from the topology, in buffer order
 
-    [[noreturn]] void fail(const std::string& what) const { c.fail(grid + ": " + what); }
+    [[noreturn]] void fail(const std::string& what) const { c.fail(what); }
 
     Mask mask(uint32_t bits, const char* what) {
         c.need(bits / 8, what);
@@ -231,7 +232,7 @@ struct TreeWalk {
             return;
         }
         c.need(uint64_t(n), what);  // it becomes a new[] of that size
-        if (compression & kBlosc) checkBloscHeader(c, uint64_t(n), expected, grid + ": " + what);
+        if (compression & kBlosc) checkBloscHeader(c, uint64_t(n), expected, what);
         c.pos += uint64_t(n);
         if (!unpack) return;
         std::istringstream in(c.data.substr(size_t(at), size_t(c.pos - at)));
@@ -329,14 +330,133 @@ struct TreeWalk {
     void pointBuffers();
 };
 
+/// PointDataLeafNode::readBuffers, pass by pass over all leaves (Grid::readBuffers
+/// with multi-pass IO), for the one layout readVolume reads from an old file:
+/// one attribute "P" of type vec3s with the null codec, written paged
+/// (cloudsdf 0.1.0's point grids, tools::createPointDataGrid<NullCodec>).
+/// The voxel values (each voxel's end offset into P) are unpacked and checked
+/// against P's size: OpenVDB does not check them, and the point iterators
+/// index P with them.
 void TreeWalk::pointBuffers() {
-    // Not walked yet (docs/hardening.md): the PointDataLeafNode passes of the
-    // point grids old files hold.
-    c.pos = c.end;
+    const uint16_t passes = c.get<uint16_t>("point grid pass count");
+    if (leaves.empty()) return;  // nothing is read in any pass
+    if (passes != 6) fail("point grid of " + std::to_string(passes) + " passes (one attribute, P, takes 6)");
+    const size_t n = leaves.size();
+    for (size_t i = 0; i < n; ++i) c.get<uint16_t>("point leaf voxel buffer size");  // pass 0
+    // pass 1: the attribute descriptor (the first leaf's, shared when its
+    // header says so) and each leaf's attribute metadata
+    std::vector<uint64_t> sizes(n), stored(n);  // P's points, and the bytes its metadata says it takes
+    std::vector<bool> paged(n);
+    bool shared = false;
+    for (size_t i = 0; i < n; ++i) {
+        if (!shared) {
+            const uint8_t header = c.get<uint8_t>("point leaf header");
+            if (header > 1) fail("point leaf header flags " + std::to_string(header));
+            shared = header & 1;
+            const uint64_t attributes = c.get<uint64_t>("point attribute count");
+            if (attributes != 1) fail(std::to_string(attributes) + " point attributes (a cloudsdf point grid has P only)");
+            const std::string valueType = c.string("point attribute type");
+            const std::string codec = c.string("point attribute codec");
+            const std::string name = c.string("point attribute name");
+            if (valueType != "vec3s" || codec != "null" || name != "P" || c.get<uint64_t>("point attribute index") != 0)
+                fail("point attribute '" + name.substr(0, 40) + "' of type " + valueType.substr(0, 40) + "/" +
+                     codec.substr(0, 40) + " (a cloudsdf point grid has P, vec3s/null)");
+            if (c.get<uint64_t>("point group count") != 0) fail("point groups (a cloudsdf point grid has none)");
+            checkMetaMap(c, "point attribute metadata");
+        }
+        const uint64_t bytes = c.get<uint64_t>("point attribute size");
+        const uint8_t flags = c.get<uint8_t>("point attribute flags");
+        const uint8_t serialization = c.get<uint8_t>("point attribute flags");
+        const uint32_t size = c.get<uint32_t>("point attribute length");
+        // constant stride 1, not uniform, not strided; paged (with blosc) or not
+        if (!(flags & 0x8) || flags >= 0x20 || (serialization != 0 && serialization != 0x8))
+            fail("point attribute P with flags " + std::to_string(flags) + "/" + std::to_string(serialization));
+        if (size == 0 || bytes < 6 || bytes - 6 > c.end - c.pos)
+            fail("point attribute P of " + std::to_string(size) + " points in " + std::to_string(bytes) + " bytes");
+        paged[i] = serialization == 0x8;
+        if (paged[i] && bytes - 6 != uint64_t(size) * 12)
+            fail("point attribute P of " + std::to_string(size) + " points in " + std::to_string(bytes) + " bytes");
+        sizes[i] = size;
+        stored[i] = bytes - 6;
+    }
+    // pass 2: the page headers of P's paged leaves (compression::PagedInputStream,
+    // size only): a leaf's values must lie inside one page, and the pages end
+    // with the last leaf (a leaf across a page's end is read past that page)
+    std::vector<std::pair<int32_t, int64_t>> pages;  // compressed (< 0: raw), uncompressed
+    std::vector<size_t> firstLeaf;                   // the leaf whose read reads the page
+    uint64_t index = 0, pageBytes = 0;
+    for (size_t i = 0; i < n; ++i) {
+        if (!paged[i]) continue;
+        if (index == pageBytes) {
+            const int32_t compressed = c.get<int32_t>("point page header");
+            const int64_t uncompressed = compressed > 0 ? c.get<int32_t>("point page header") : -int64_t(compressed);
+            if (compressed == 0 || compressed == INT32_MIN || uncompressed <= 0)
+                fail("point page of " + std::to_string(compressed) + " / " + std::to_string(uncompressed) + " bytes");
+            pages.emplace_back(compressed, uncompressed);
+            firstLeaf.push_back(i);
+            index = 0;
+            pageBytes = uint64_t(uncompressed);
+        }
+        if (sizes[i] * 12 > pageBytes - index) fail("a leaf's points cross the end of their page");
+        index += sizes[i] * 12;
+    }
+    if (index != pageBytes) fail("the last point page is not filled");
+    // pass 3: the voxel values (the PointDataIndex32 specialization of
+    // readCompressedValues: a 16-bit size, 0xffff for raw)
+    for (size_t i = 0; i < n; ++i) {
+        const Mask m = mask(512, "point leaf value mask");
+        if (std::memcmp(m.bits, leaves[i].bits, 64) != 0) fail("a leaf's value mask differs from its topology");
+        const uint16_t bytes = c.get<uint16_t>("point voxel values");
+        std::vector<uint32_t> offsets(512);
+        if (bytes == 0xffff) {
+            c.need(2048, "point voxel values");
+            std::memcpy(offsets.data(), c.data.data() + c.pos, 2048);
+            c.pos += 2048;
+        } else {
+            c.need(bytes, "point voxel values");
+            checkBloscHeader(c, bytes, 2048, "point voxel values");
+            try {
+                const auto out = openvdb::compression::bloscDecompress(c.data.data() + c.pos, 2048, true);
+                std::memcpy(offsets.data(), out.get(), 2048);
+            } catch (const std::exception&) {
+                fail("point voxel values that do not unpack to 2048 bytes");
+            }
+            c.pos += bytes;
+        }
+        for (size_t v = 1; v < 512; ++v)
+            if (offsets[v] < offsets[v - 1]) fail("point voxel offsets that decrease");
+        if (offsets[511] != sizes[i])
+            fail("a leaf of " + std::to_string(offsets[511]) + " points holds " + std::to_string(sizes[i]) + " positions");
+    }
+    // pass 4: each leaf's P: a page's body where the leaf starts one, or
+    // (not paged) a blosc flag and the bytes of its metadata; pass 5 reads nothing
+    size_t page = 0;
+    for (size_t i = 0; i < n; ++i) {
+        if (paged[i]) {
+            if (page == pages.size() || firstLeaf[page] != i) continue;
+            const auto [compressed, uncompressed] = pages[page++];
+            if (compressed < 0) {
+                c.need(uint64_t(uncompressed), "point page");
+                c.pos += uint64_t(uncompressed);
+            } else {
+                c.need(uint64_t(compressed), "point page");
+                checkBloscHeader(c, uint64_t(compressed), uint64_t(uncompressed), "point page", true);
+                c.pos += uint64_t(compressed);
+            }
+            continue;
+        }
+        const uint8_t blosc = c.get<uint8_t>("point attribute P");
+        if (blosc > 1) fail("point attribute P with a blosc flag of " + std::to_string(blosc));
+        c.need(stored[i], "point attribute P");
+        if (blosc) checkBloscHeader(c, stored[i], sizes[i] * 12, "point attribute P", true);
+        else if (stored[i] != sizes[i] * 12)
+            fail("point attribute P of " + std::to_string(sizes[i]) + " points in " + std::to_string(stored[i]) + " bytes");
+        c.pos += stored[i];
+    }
 }
 
 /// math::Transform::read: a map type name, then that map's fixed bytes.
-void checkTransform(Cursor& c, const std::string& grid) {
+void checkTransform(Cursor& c) {
     static const std::pair<const char*, uint32_t> kMaps[] = {
         {"AffineMap", 128}, {"UnitaryMap", 128}, {"ScaleMap", 120}, {"UniformScaleMap", 120},
         {"TranslationMap", 24}, {"ScaleTranslateMap", 144}, {"UniformScaleTranslateMap", 144}};
@@ -347,12 +467,12 @@ void checkTransform(Cursor& c, const std::string& grid) {
             c.pos += size;
             return;
         }
-    c.fail(grid + ": transform of type '" + type.substr(0, 40) + "' (a volume's is linear)");
+    c.fail("transform of type '" + type.substr(0, 40) + "' (a volume's is linear)");
 }
 
 /// What Archive::readGrid reads of one grid, from `gridPos` to `endPos`.
-void checkGrid(Cursor& c, const std::string& name, std::string type, uint64_t gridPos, uint64_t blockPos,
-               uint64_t endPos) {
+void checkGrid(Cursor& c, uint32_t version, const std::string& name, std::string type, uint64_t gridPos,
+               uint64_t blockPos, uint64_t endPos) {
     const std::string grid = "grid '" + name + "'";
     const std::string halfSuffix = "_HalfFloat";  // GridDescriptor::read strips it
     if (type.size() > halfSuffix.size() && type.compare(type.size() - halfSuffix.size(), halfSuffix.size(), halfSuffix) == 0)
@@ -361,15 +481,17 @@ void checkGrid(Cursor& c, const std::string& name, std::string type, uint64_t gr
     for (const TreeType& t : kTreeTypes)
         if (type == t.name) tree = &t;
     if (!tree) c.fail(grid + " has type '" + type.substr(0, 40) + "', which a cloudsdf volume does not hold");
+    c.context = grid + ": ";
     c.pos = gridPos;
     c.end = blockPos;
     const uint32_t compression = c.get<uint32_t>("compression flags");
     const GridMeta meta = checkMetaMap(c, "grid metadata");
-    checkTransform(c, grid);
-    TreeWalk walk{c, grid, *tree, compression, meta.half, {}};
+    checkTransform(c);
+    TreeWalk walk{c, *tree, compression, meta.half, {}};
     walk.topology(blockPos);
-    if (tree->points && walk.leaves.empty() && blockPos == endPos) return;
+    if (tree->points && version < 224) c.fail("a point grid in a file older than format 224");
     walk.buffers(endPos);
+    c.context.clear();
 }
 
 }  // namespace
@@ -430,7 +552,7 @@ void checkVdbBytes(const std::string& path, const std::string& data, const std::
         for (const std::string& t : trees) wanted = wanted || t == base;
         if (wanted) {
             if (!parent.empty()) c.fail("grid '" + base + "' is an instance of another grid (a cloudsdf volume has none)");
-            checkGrid(c, base, type, uint64_t(gridPos), uint64_t(blockPos), uint64_t(endPos));
+            checkGrid(c, version, base, type, uint64_t(gridPos), uint64_t(blockPos), uint64_t(endPos));
         }
         c.pos = uint64_t(endPos);
     }

@@ -298,6 +298,224 @@ TEST(HostileVdb, ShiftedTruncatedAndCorruptFilesFailFastWithShortLines) {
     vdbError(dir.file("len.vdb"), {"not a valid OpenVDB file"});
 }
 
+// --- .vdb trees (src/vdb_check.cpp walks them before OpenVDB does) ----------------------
+
+namespace {
+
+const std::string kLegacyVdb = std::string(CLOUDSDF_TEST_SOURCE_DIR) + "/data/legacy/plant2_0.1.0.vdb";
+
+/// A volume with both point lists, as convert writes it.
+SdfVolume sphereWithPoints() {
+    SdfVolume v = smallSphere();
+    if (v.cloudPoints.empty()) v.cloudPoints = {Vec3(0.1, 0.2, 0.3), Vec3(-0.4, 0.5, 0.6), Vec3(0.7, -0.8, 0.9)};
+    if (v.surfacePoints.empty()) v.surfacePoints = {Vec3(0.6, 0, 0), Vec3(0, 0.6, 0)};
+    return v;
+}
+
+/// `from`'s grids and file metadata written again by OpenVDB with `compression`
+/// (io::COMPRESS_*), as half floats if `half`.
+void resave(const std::string& from, const std::string& to, uint32_t compression, bool half) {
+    openvdb::io::File in(from);
+    in.open(false);
+    openvdb::GridPtrVecPtr grids = in.getGrids();
+    openvdb::MetaMap::Ptr meta = in.getMetadata();
+    in.close();
+    for (auto& g : *grids) g->setSaveFloatAsHalf(half);
+    openvdb::io::File out(to);
+    out.setCompression(compression);
+    out.write(*grids, *meta);
+    out.close();
+}
+
+/// Where grid `name`'s first root child's compression metadata byte is:
+/// after its transform (UniformScaleTranslateMap: 144 bytes), the tree's
+/// buffer count, the background, the tile and child counts, the tiles, the
+/// child's origin and its two 4096-byte masks. `value`: bytes per value.
+const std::string kMap = std::string("\x18\0\0\0UniformScaleTranslateMap", 28);
+size_t firstInternalMeta(const std::string& bytes, const std::string& name, size_t value) {
+    const size_t at = bytes.find(kMap, bytes.find(le32(uint32_t(name.size())) + name));
+    EXPECT_NE(at, std::string::npos);
+    if (at == std::string::npos) return 0;
+    size_t pos = at + kMap.size() + 144 + 4 + value;
+    uint32_t tiles;
+    std::memcpy(&tiles, &bytes[pos], 4);
+    return pos + 8 + size_t(tiles) * (13 + value) + 12 + 2 * 4096;
+}
+/// Where that node's value chunk starts (an int64 size, then the chunk;
+/// with blosc or zip): after the metadata byte and what it adds.
+size_t firstInternalChunk(const std::string& bytes, const std::string& name, size_t value) {
+    size_t pos = firstInternalMeta(bytes, name, value);
+    const int meta = bytes[pos++];
+    if (meta == 2 || meta == 4 || meta == 5) pos += value;
+    if (meta == 5) pos += value;
+    if (meta >= 3 && meta <= 5) pos += 4096;
+    return pos;
+}
+
+int64_t int64At(const std::string& bytes, size_t pos) {
+    int64_t v;
+    std::memcpy(&v, &bytes[pos], 8);
+    return v;
+}
+std::string withInt64(std::string bytes, size_t pos, int64_t v) {
+    std::memcpy(&bytes[pos], &v, 8);
+    return bytes;
+}
+
+}  // namespace
+
+TEST(HostileVdb, ValidVolumesInEveryCompressionAndAsHalfFloatsStillRead) {
+    // The walk must accept whatever OpenVDB writes: every compression it
+    // supports, half floats, its own point grids (the legacy file).
+    openvdb::initialize();
+    ScratchDir dir;
+    const SdfVolume v = sphereWithPoints();
+    writeVolume(dir.file("ok.vdb"), v);
+    const SdfVolume ok = readVolume(dir.file("ok.vdb"), true);
+    const SdfVolume legacy = readVolume(kLegacyVdb, true);
+    ASSERT_FALSE(ok.cloudPoints.empty());
+    ASSERT_FALSE(legacy.cloudPoints.empty());
+    using namespace openvdb::io;
+    for (const uint32_t c : std::vector<uint32_t>{COMPRESS_NONE, COMPRESS_ZIP, COMPRESS_ACTIVE_MASK,
+                                                  COMPRESS_ZIP | COMPRESS_ACTIVE_MASK, COMPRESS_BLOSC,
+                                                  COMPRESS_BLOSC | COMPRESS_ACTIVE_MASK})
+        for (const bool half : {false, true}) {
+            SCOPED_TRACE("compression " + std::to_string(c) + (half ? ", half floats" : ""));
+            const std::string p = dir.file("c" + std::to_string(c) + (half ? "h" : "") + ".vdb");
+            resave(dir.file("ok.vdb"), p, c, half);
+            SdfVolume r;
+            ASSERT_NO_THROW(r = readVolume(p, true));
+            EXPECT_EQ(r.grid->activeVoxelCount(), ok.grid->activeVoxelCount());
+            EXPECT_EQ(r.cloudPoints.size(), ok.cloudPoints.size());
+            EXPECT_EQ(r.surfacePoints.size(), ok.surfacePoints.size());
+            if (!half) {
+                EXPECT_TRUE(r.cloudPoints == ok.cloudPoints);
+                for (auto it = ok.grid->cbeginValueOn(); it; ++it)
+                    ASSERT_EQ(r.grid->tree().getValue(it.getCoord()), *it);
+            }
+            const std::string q = dir.file("legacy" + std::to_string(c) + (half ? "h" : "") + ".vdb");
+            resave(kLegacyVdb, q, c, half);
+            SdfVolume l;
+            ASSERT_NO_THROW(l = readVolume(q, true));
+            EXPECT_TRUE(l.cloudPoints == legacy.cloudPoints);  // point grids keep full floats
+            EXPECT_TRUE(l.surfacePoints == legacy.surfacePoints);
+        }
+}
+
+TEST(HostileVdb, VolumesResavedByPyopenvdbStillRead) {
+    ScratchDir dir;
+    writeVolume(dir.file("ok.vdb"), sphereWithPoints());
+    const SdfVolume ok = readVolume(dir.file("ok.vdb"), true);
+    for (const char* mode : {"", "half"}) {
+        SCOPED_TRACE(mode);
+        const auto r = cloudsdf::test::runPython("vdb_resave.py", dir.file("ok.vdb") + " " + dir.file("py.vdb") + " " + mode);
+        if (r.exitCode == 77) GTEST_SKIP() << "pyopenvdb missing";
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        SdfVolume p;
+        ASSERT_NO_THROW(p = readVolume(dir.file("py.vdb"), true));
+        EXPECT_EQ(p.grid->activeVoxelCount(), ok.grid->activeVoxelCount());
+        EXPECT_EQ(p.cloudPoints.size(), ok.cloudPoints.size());
+        EXPECT_EQ(p.surfacePoints.size(), ok.surfacePoints.size());
+    }
+}
+
+TEST(HostileVdb, ChunkSizesInsideTheTreeAreCheckedBeforeOpenVdbReadsThem) {
+    // Issue 16's fuzz findings inside OpenVDB 10, each made by hand: its
+    // bloscFromStream/unzipFromStream read |size| bytes of a negative
+    // (uncompressed) chunk size into the node's buffer before comparing it
+    // with the buffer's size (a heap overflow in InternalNode::readTopology,
+    // in Release too), and allocate a positive one as it is (~10 PB).
+    openvdb::initialize();
+    ScratchDir dir;
+    writeVolume(dir.file("ok.vdb"), sphereWithPoints());
+    // blosc on the sdf; zip on a point list (OpenVDB does not zip level sets)
+    struct Case {
+        uint32_t compression;
+        const char* grid;
+        size_t value;
+        const char* kind;
+    };
+    for (const Case& k : {Case{openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK, "sdf", 4, "blosc"},
+                          Case{openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK, "source_points", 12, "zip"}}) {
+        SCOPED_TRACE(k.kind);
+        resave(dir.file("ok.vdb"), dir.file("in.vdb"), k.compression, false);
+        const std::string ok = bytesOf(dir.file("in.vdb"));
+        const std::string grid = std::string("grid '") + k.grid + "'";
+        auto read = [](const std::string& p) { return [p] { readVolume(p, true); }; };
+        const size_t at = firstInternalChunk(ok, k.grid, k.value);
+        const int64_t size = int64At(ok, at);
+        // found the chunk size (16, blosc's header alone, or 0 for zip: these
+        // internal nodes hold no active values, and with mask compression
+        // only those are stored)
+        ASSERT_EQ(size, k.kind == std::string("blosc") ? 16 : 0);
+        // uncompressed and larger than the node's buffer: the overflow
+        writeText(dir.file("neg.vdb"), withInt64(ok, at, -(std::abs(size) + 4096)));
+        expectError<InputError>(dir.file("neg.vdb"), read(dir.file("neg.vdb")),
+                                {grid, "internal node values", std::string("uncompressed ") + k.kind + " chunk"}, 5.0);
+        // uncompressed, as large as the file
+        writeText(dir.file("negend.vdb"), withInt64(ok, at, -int64_t(ok.size())));
+        expectError<InputError>(dir.file("negend.vdb"), read(dir.file("negend.vdb")), {grid, "internal node values"}, 5.0);
+        // 10 PB
+        writeText(dir.file("huge.vdb"), withInt64(ok, at, int64_t(1) << 53));
+        expectError<InputError>(dir.file("huge.vdb"), read(dir.file("huge.vdb")),
+                                {grid, "truncated internal node values"}, 5.0);
+        // INT64_MIN: its negation overflows
+        writeText(dir.file("min.vdb"), withInt64(ok, at, std::numeric_limits<int64_t>::min()));
+        expectError<InputError>(dir.file("min.vdb"), read(dir.file("min.vdb")), {grid, "internal node values"}, 5.0);
+        // a compressed chunk one byte shorter or longer: the header or the rest of the tree disagrees
+        for (const int64_t d : {-1, 1}) {
+            writeText(dir.file("short.vdb"), withInt64(ok, at, size + d));
+            expectError<InputError>(dir.file("short.vdb"), read(dir.file("short.vdb")), {grid}, 5.0);
+        }
+        // a compression metadata byte OpenVDB does not know
+        std::string meta = ok;
+        const size_t metaAt = firstInternalMeta(ok, k.grid, k.value);
+        ASSERT_LT(metaAt, at);
+        meta[metaAt] = 9;
+        writeText(dir.file("meta.vdb"), meta);
+        expectError<InputError>(dir.file("meta.vdb"), read(dir.file("meta.vdb")), {grid, "compression metadata 9"}, 5.0);
+    }
+}
+
+TEST(HostileVdb, APointListTopologyCutShortIsRefusedBeforeOpenVdbLeaksIt) {
+    // Issue 16: RootNode::readTopology leaks the child it is reading when
+    // that read throws (a point list's topology cut short). The walk checks
+    // the topology ends exactly at the grid's data offset.
+    openvdb::initialize();
+    ScratchDir dir;
+    writeVolume(dir.file("ok.vdb"), sphereWithPoints());
+    const std::string ok = bytesOf(dir.file("ok.vdb"));
+    // after source_points's transform, its tree's buffer count and background (vec3s)
+    const size_t at = ok.find(kMap, ok.find(le32(13) + "source_points"));
+    ASSERT_NE(at, std::string::npos);
+    const size_t counts = at + kMap.size() + 144 + 4 + 12;
+    uint32_t tiles, children;
+    std::memcpy(&tiles, &ok[counts], 4);
+    std::memcpy(&children, &ok[counts + 4], 4);
+    ASSERT_EQ(tiles, 0u);
+    ASSERT_GE(children, 1u);
+    // one more root child than the topology holds: it runs into the buffers
+    std::string more = ok;
+    const uint32_t n = children + 1;
+    std::memcpy(&more[counts + 4], &n, 4);
+    writeText(dir.file("more.vdb"), more);
+    expectError<InputError>(dir.file("more.vdb"), [&] { readVolume(dir.file("more.vdb"), true); },
+                            {"grid 'source_points'"}, 5.0);
+    // the first child's child mask with one more bit on: a node the
+    // topology does not hold
+    std::string bit = ok;
+    const size_t mask = counts + 8 + 12;
+    size_t k = 0;
+    while (k < 4096 && bit[mask + k] == char(0xff)) ++k;
+    ASSERT_LT(k, 4096u);
+    bit[mask + k] = char(uint8_t(bit[mask + k]) | (uint8_t(bit[mask + k]) + 1));  // lowest 0 bit set
+    writeText(dir.file("bit.vdb"), bit);
+    expectError<InputError>(dir.file("bit.vdb"), [&] { readVolume(dir.file("bit.vdb"), true); },
+                            {"grid 'source_points'"}, 5.0);
+    // the sdf alone still reads: the point lists are walked only when read
+    EXPECT_NO_THROW(readVolume(dir.file("bit.vdb"), false));
+}
+
 TEST(HostileVdb, MetadataThatWouldGiveNaNOrUnboundedWorkIsRefused) {
     ScratchDir dir;
     {
