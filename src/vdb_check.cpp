@@ -26,6 +26,7 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -328,6 +329,17 @@ struct TreeWalk {
     }
 
     void pointBuffers();
+
+    /// The blosc chunk at the cursor (its header checked) unpacked as the
+    /// point grid's reader will (compression::bloscDecompress): an exception
+    /// inside PointDataLeafNode::readBuffers leaks the paged stream's pages.
+    std::unique_ptr<char[]> unpackPoints(uint64_t expected, const char* what) {
+        try {
+            return openvdb::compression::bloscDecompress(c.data.data() + c.pos, size_t(expected), true);
+        } catch (const std::exception&) {
+            fail(std::string(what) + ": a blosc chunk that does not unpack to " + std::to_string(expected) + " bytes");
+        }
+    }
 };
 
 /// PointDataLeafNode::readBuffers, pass by pass over all leaves (Grid::readBuffers
@@ -415,12 +427,7 @@ void TreeWalk::pointBuffers() {
         } else {
             c.need(bytes, "point voxel values");
             checkBloscHeader(c, bytes, 2048, "point voxel values");
-            try {
-                const auto out = openvdb::compression::bloscDecompress(c.data.data() + c.pos, 2048, true);
-                std::memcpy(offsets.data(), out.get(), 2048);
-            } catch (const std::exception&) {
-                fail("point voxel values that do not unpack to 2048 bytes");
-            }
+            std::memcpy(offsets.data(), unpackPoints(2048, "point voxel values").get(), 2048);
             c.pos += bytes;
         }
         for (size_t v = 1; v < 512; ++v)
@@ -441,6 +448,9 @@ void TreeWalk::pointBuffers() {
             } else {
                 c.need(uint64_t(compressed), "point page");
                 checkBloscHeader(c, uint64_t(compressed), uint64_t(uncompressed), "point page", true);
+                // Page::decompress unpacks into twice the header's size, and needs 16 bytes to spare
+                if (uncompressed < 16) fail("a compressed point page of " + std::to_string(uncompressed) + " bytes");
+                unpackPoints(uint64_t(uncompressed), "point page");
                 c.pos += uint64_t(compressed);
             }
             continue;
@@ -448,8 +458,10 @@ void TreeWalk::pointBuffers() {
         const uint8_t blosc = c.get<uint8_t>("point attribute P");
         if (blosc > 1) fail("point attribute P with a blosc flag of " + std::to_string(blosc));
         c.need(stored[i], "point attribute P");
-        if (blosc) checkBloscHeader(c, stored[i], sizes[i] * 12, "point attribute P", true);
-        else if (stored[i] != sizes[i] * 12)
+        if (blosc) {
+            checkBloscHeader(c, stored[i], sizes[i] * 12, "point attribute P", true);
+            unpackPoints(sizes[i] * 12, "point attribute P");
+        } else if (stored[i] != sizes[i] * 12)
             fail("point attribute P of " + std::to_string(sizes[i]) + " points in " + std::to_string(stored[i]) + " bytes");
         c.pos += stored[i];
     }

@@ -516,6 +516,40 @@ TEST(HostileVdb, APointListTopologyCutShortIsRefusedBeforeOpenVdbLeaksIt) {
     EXPECT_NO_THROW(readVolume(dir.file("bit.vdb"), false));
 }
 
+TEST(HostileVdb, AnOldPointGridWithACorruptPageIsRefusedBeforeOpenVdbLeaksIt) {
+    // Found by fuzz_vdb on the legacy file: a page of P (the points' blosc
+    // pages, read in PointDataLeafNode::readBuffers' last pass) that does not
+    // unpack makes OpenVDB throw mid-pass and leak the paged stream's pages.
+    // The walk unpacks the old point grids' pages first.
+    openvdb::initialize();
+    ScratchDir dir;
+    SdfVolume v = smallSphere();
+    v.cloudPoints.clear();
+    for (int i = 0; i < 300; ++i) v.cloudPoints.push_back(Vec3(0.5 * std::cos(i), 0.5 * std::sin(i), 0.003 * i - 0.45));
+    writeVolume(dir.file("old.vdb"), v, PointStorage::PointDataGrids);
+    const SdfVolume ok = readVolume(dir.file("old.vdb"), true);
+    ASSERT_EQ(ok.cloudPoints.size(), 300u);
+    const std::string bytes = bytesOf(dir.file("old.vdb"));
+    // "points" is the file's last grid and P's page bodies its last bytes: the
+    // last page is a blosc chunk whose header's compressed size reaches the end
+    size_t at = 0;
+    for (size_t k = 16; k < 65536 && k <= bytes.size() && !at; ++k) {
+        uint32_t cbytes, nbytes;
+        std::memcpy(&nbytes, &bytes[bytes.size() - k + 4], 4);
+        std::memcpy(&cbytes, &bytes[bytes.size() - k + 12], 4);
+        if (cbytes == k && nbytes == 300 * 12) at = bytes.size() - k;
+    }
+    ASSERT_GT(at, 0u);
+    for (const size_t field : {size_t(8), size_t(16)}) {  // blosc's block size; its first block's offset
+        SCOPED_TRACE(field);
+        std::string bad = bytes;
+        std::memset(&bad[at + field], 0xff, 4);
+        writeText(dir.file("bad.vdb"), bad);
+        vdbError(dir.file("bad.vdb"), {"grid 'points'", "point page", "does not unpack"});
+        EXPECT_NO_THROW(readVolume(dir.file("bad.vdb"), false));  // the sdf alone
+    }
+}
+
 TEST(HostileVdb, MetadataThatWouldGiveNaNOrUnboundedWorkIsRefused) {
     ScratchDir dir;
     {

@@ -61,6 +61,11 @@ if [ -z "${SKIP_FUZZ:-}" ]; then
   [ -x "$cli" ] || cli=$build/cloudsdf
   "$cli" synth sphere -q --density 5 -o "$fuzz/seeds/sphere.ply"
   "$cli" convert "$fuzz/seeds/sphere.ply" -q --resolution 16 --views 8 -o "$fuzz/seeds/fuzz_vdb/sphere.vdb"
+  # the old layout (OpenVDB point grids), and the sphere re-saved by pyopenvdb
+  # as half floats, where present: the tree walk reads all three
+  cp tests/data/legacy/plant2_0.1.0.vdb "$fuzz/seeds/fuzz_vdb/"
+  python3 tests/python/vdb_resave.py "$fuzz/seeds/fuzz_vdb/sphere.vdb" "$fuzz/seeds/fuzz_vdb/sphere-half.vdb" half \
+    2>/dev/null || rm -f "$fuzz/seeds/fuzz_vdb/sphere-half.vdb"
   regressions() {  # harness -> the regression files of its reader
     case $1 in
       fuzz_cloud_ply) ls tests/fuzz/regressions/cloud/*.ply ;;
@@ -81,14 +86,9 @@ if [ -z "${SKIP_FUZZ:-}" ]; then
     # takes over 10 s, or more than 2 GiB resident.
     maxlen=65536
     [ "$harness" = fuzz_vdb ] && maxlen=400000  # the 16^3 seed volume is ~260 KB
-    # fuzz_vdb: mutations of a volume's trees reach memory errors inside
-    # OpenVDB 10 itself (a heap overflow and huge new[] in bloscFromStream,
-    # leaks in RootNode::readTopology when a child's read throws; NOT fixed,
-    # docs/hardening.md). CI therefore runs it on its seeds and regression
-    # corpus only (-runs=0); FUZZ_VDB_MUTATE=1 fuzzes it like the others.
-    runs=-1
-    [ "$harness" = fuzz_vdb ] && [ -z "${FUZZ_VDB_MUTATE:-}" ] && runs=0
-    if "$fuzz/$harness" -runs="$runs" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+    # fuzz_vdb mutates the trees too: src/vdb_check.cpp walks them before
+    # OpenVDB 10 reads them (docs/hardening.md)
+    if "$fuzz/$harness" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
          -malloc_limit_mb=4096 -max_len="$maxlen" -print_final_stats=1 \
          -artifact_prefix="$fuzz/findings/$harness-" "$corpus" >"$fuzz/$harness.log" 2>&1; then
       stamp "$harness: $(grep -m1 -o 'stat::number_of_executed_units: *[0-9]*' "$fuzz/$harness.log" | grep -o '[0-9]*$') executions, no findings"
