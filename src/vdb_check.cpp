@@ -137,6 +137,9 @@ void checkBloscHeader(Cursor& c, uint64_t chunk, uint64_t expected, const std::s
     if (cbytes != chunk || (nbytes != expected && !(padded && expected <= 128 && nbytes == 128)))
         c.fail(what + ": blosc header of " + std::to_string(cbytes) + " bytes unpacking to " + std::to_string(nbytes) +
                " in a chunk of " + std::to_string(chunk) + " for " + std::to_string(expected));
+    // BLOSC_MEMCPYED: the bytes follow the header as they are
+    if ((uint8_t(c.data[size_t(c.pos) + 2]) & 0x2) && uint64_t(nbytes) + 16 != chunk)
+        c.fail(what + ": uncompressed blosc chunk of " + std::to_string(chunk) + " bytes for " + std::to_string(nbytes));
 }
 
 void checkDelayedLoad(Cursor& c, uint32_t bytes) {
