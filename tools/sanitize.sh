@@ -64,7 +64,10 @@ if [ -z "${SKIP_FUZZ:-}" ]; then
   # the old layout (OpenVDB point grids), and the sphere re-saved by pyopenvdb
   # as half floats, where present: the tree walk reads all three
   cp tests/data/legacy/plant2_0.1.0.vdb "$fuzz/seeds/fuzz_vdb/"
-  python3 tests/python/vdb_resave.py "$fuzz/seeds/fuzz_vdb/sphere.vdb" "$fuzz/seeds/fuzz_vdb/sphere-half.vdb" half \
+  # (Debian's python3 has pyopenvdb; a pyenv one on PATH may not)
+  py=/usr/bin/python3
+  [ -x "$py" ] || py=python3
+  "$py" tests/python/vdb_resave.py "$fuzz/seeds/fuzz_vdb/sphere.vdb" "$fuzz/seeds/fuzz_vdb/sphere-half.vdb" half \
     2>/dev/null || rm -f "$fuzz/seeds/fuzz_vdb/sphere-half.vdb"
   regressions() {  # harness -> the regression files of its reader
     case $1 in
