@@ -10,11 +10,12 @@
 # Every input is made here (synth, seeded), so nothing outside the project is
 # needed; about a minute on 2 cores. Reports that hold timings or paths are
 # filtered of them before hashing (info's file name, run times, the work
-# folder's path).
+# folder's path). OUTPUT_HASHES_KEEP=DIR keeps the outputs there, to look
+# into a difference (tools/compare_volumes.py compares two folders' grids).
 set -euo pipefail
 BIN=$(realpath "${1:-build/cloudsdf}")
 WORK=$(mktemp -d)
-trap 'rm -rf "$WORK"' EXIT
+trap 'if [ -n "${OUTPUT_HASHES_KEEP:-}" ]; then rm -rf "$OUTPUT_HASHES_KEEP"; mkdir -p "$(dirname "$OUTPUT_HASHES_KEEP")"; mv "$WORK" "$OUTPUT_HASHES_KEEP"; else rm -rf "$WORK"; fi' EXIT
 cd "$WORK"
 run() { "$BIN" "$@" -q >/dev/null 2>stderr.txt || { cat stderr.txt >&2; echo "failed: $*" >&2; exit 1; }; }
 report() { "$BIN" "$@" 2>/dev/null; }

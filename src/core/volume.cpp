@@ -677,8 +677,11 @@ void toNormalizedFrame(const std::string& path, FloatGrid& grid, const VolumeInf
 
 SdfVolume readVolume(const std::string& path, bool withPoints) {
     openvdb::initialize();
-    // Lengths and offsets checked before OpenVDB follows them (src/vdb_check.cpp).
-    detail::checkVdbStructure(path);
+    // Lengths and offsets checked before OpenVDB follows them, the trees of
+    // the grids read here included (src/vdb_check.cpp).
+    static const std::vector<std::string> kSdf{"sdf"};
+    static const std::vector<std::string> kAll{"sdf", "surface_points", "source_points", "points"};
+    detail::checkVdbStructure(path, withPoints ? kAll : kSdf);
     SdfVolume volume;
     try {
         openvdb::io::File file(path);
