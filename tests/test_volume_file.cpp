@@ -228,6 +228,7 @@ TEST(VolumeInfoFile, AVolumeOfVersion010ReadsTheDefaultsOfLaterKeys) {
     EXPECT_EQ(i.resolution(), 32);
     EXPECT_EQ(i.settings.sdf.visibility.views, 12);
     EXPECT_NEAR(i.band(), 0.08, 1e-12);
+}
 
 // --- the cloud frame (convert --frame cloud) ----------------------------------
 
@@ -238,7 +239,7 @@ namespace {
 PointCloud offsetPlant() {
     PlantSettings plant;
     plant.leaves = 2;
-    SampleSettings sampling;
+    ScanSettings sampling;
     sampling.density = 4000;
     PointCloud cloud = makePlant(plant)->sample(sampling);
     for (Vec3& p : cloud) p = 37.0 * p + Vec3(100.0, -50.0, 20.0);
