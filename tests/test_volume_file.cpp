@@ -40,17 +40,24 @@ std::vector<std::pair<std::string, std::string>> gridsInFile(const std::string& 
     return grids;
 }
 
-SdfVolume smallPlant() {
+/// A 2-leaf synthetic plant, 4,000 points per unit area, cloud units.
+PointCloud smallPlantCloud() {
     PlantSettings plant;
     plant.leaves = 2;
     ScanSettings sampling;
     sampling.density = 4000;
-    const PointCloud cloud = makePlant(plant)->sample(sampling);
+    return makePlant(plant)->sample(sampling);
+}
+
+/// The small, quick conversion every test here uses: 48^3, 12 views.
+SdfVolume convertSmall(const PointCloud& cloud) {
     ConvertSettings s;
     s.volume.resolution = 48;
     s.sdf.visibility.views = 12;
     return convertCloud(cloud, s);
 }
+
+SdfVolume smallPlant() { return convertSmall(smallPlantCloud()); }
 
 }  // namespace
 
@@ -237,20 +244,9 @@ namespace {
 /// A plant 37 cloud units across its sphere's radius-ish, far from the
 /// origin: nothing about it is near the unit sphere.
 PointCloud offsetPlant() {
-    PlantSettings plant;
-    plant.leaves = 2;
-    ScanSettings sampling;
-    sampling.density = 4000;
-    PointCloud cloud = makePlant(plant)->sample(sampling);
+    PointCloud cloud = smallPlantCloud();
     for (Vec3& p : cloud) p = 37.0 * p + Vec3(100.0, -50.0, 20.0);
     return cloud;
-}
-
-SdfVolume convertOffsetPlant(const PointCloud& cloud) {
-    ConvertSettings s;
-    s.volume.resolution = 48;
-    s.sdf.visibility.views = 12;
-    return convertCloud(cloud, s);
 }
 
 }  // namespace
@@ -259,7 +255,7 @@ TEST(VolumeFrame, ACloudFrameFileHoldsTheSdfInTheCloudsUnitsAndPlace) {
     openvdb::initialize();
     ScratchDir dir;
     const PointCloud cloud = offsetPlant();
-    SdfVolume v = convertOffsetPlant(cloud);
+    SdfVolume v = convertSmall(cloud);
     ASSERT_LT(v.info.scale, 0.1);  // really not unit-sized
     v.info.frame = "cloud";
     writeVolume(dir.file("cloud.vdb"), v);
@@ -316,7 +312,7 @@ TEST(VolumeFrame, ACloudFrameFileHoldsTheSdfInTheCloudsUnitsAndPlace) {
 TEST(VolumeFrame, MeshAndAreaOfACloudFrameVolumeAreThoseOfTheNormalizedOne) {
     openvdb::initialize();
     ScratchDir dir;
-    SdfVolume v = convertOffsetPlant(offsetPlant());
+    SdfVolume v = convertSmall(offsetPlant());
     writeVolume(dir.file("n.vdb"), v);
     v.info.frame = "cloud";
     writeVolume(dir.file("c.vdb"), v);
