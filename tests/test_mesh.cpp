@@ -42,8 +42,6 @@ Topology topology(const TriangleMesh& mesh) {
     return t;
 }
 
-double meshArea(const TriangleMesh& mesh) { return measureMesh(mesh).total.area; }
-
 SdfVolume sphereVolume(double r, double eps, int resolution, const Normalization& norm = {}) {
     VolumeSettings vs;
     vs.resolution = resolution;

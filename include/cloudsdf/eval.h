@@ -101,10 +101,6 @@ EvalReport evaluateMesh(const TriangleMesh& mesh, const std::string& name,
 EvalReport evaluateMeshFile(const std::string& path, const EvalSettings& settings,
                             openvdb::util::NullInterrupter* interrupter = nullptr);
 
-/// The mesh scaled into the unit sphere: bounding-box centre to the origin,
-/// farthest vertex at distance 1. @throw InputError no vertices / one point
-TriangleMesh normalizeMesh(const TriangleMesh& mesh);
-
 /// CSV with the header
 /// mesh,density,points,eps,distance,surface_error_mean,surface_error_p90,chamfer,sign_accuracy,sign_accuracy_near,surface_fraction,seconds
 /// (distances in unit-sphere units, accuracies as fractions), atomically.

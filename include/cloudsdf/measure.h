@@ -126,11 +126,4 @@ AreaMeasure measureVolume(const SdfVolume& volume, const MeasureSettings& settin
 /// @throw InputError no triangles
 AreaMeasure measureMesh(const TriangleMesh& mesh);
 
-/// Signed enclosed volume (divergence theorem); positive for a closed,
-/// outward-oriented mesh.
-double meshVolume(const TriangleMesh& mesh);
-/// Connected components (triangles sharing a vertex): one label per triangle,
-/// 0 .. count-1, numbered by first triangle. Returns count.
-int meshComponents(const TriangleMesh& mesh, std::vector<int>& label);
-
 }  // namespace cloudsdf

@@ -1,7 +1,7 @@
 #pragma once
 // The true signed distance of a triangle mesh, the reference that the
 // evaluation (issue 5; the paper's Figs. 3 and 4) measures the cloud SDF
-// against, and area-uniform sampling of points on a mesh.
+// against. (Sampling points on a mesh and its topology are mesh.h's.)
 //
 // Distance: exact point-to-triangle distance (Ericson, "Real-Time Collision
 // Detection", 5.1.5) over a bounding-volume hierarchy, searched nearest box
@@ -27,31 +27,6 @@
 #include <vector>
 
 namespace cloudsdf {
-
-/// Edge-based topology of a triangle mesh (positions are compared by index:
-/// merge duplicate positions first, as readMesh does).
-struct MeshTopology {
-    std::size_t vertices = 0;
-    std::size_t triangles = 0;
-    std::size_t degenerateTriangles = 0;  ///< repeated index or zero area
-    std::size_t boundaryEdges = 0;        ///< edges of exactly one triangle
-    std::size_t nonManifoldEdges = 0;     ///< edges of three or more triangles
-    std::size_t inconsistentEdges = 0;    ///< two triangles, same direction
-    /// Closed, edge-manifold and consistently oriented: the inside is
-    /// well defined and the SDF is signed.
-    bool watertight() const {
-        return triangles > 0 && boundaryEdges == 0 && nonManifoldEdges == 0 &&
-               inconsistentEdges == 0;
-    }
-    /// One line such as "open: 12 boundary edges" or "watertight".
-    std::string describe() const;
-};
-
-/// Count boundary, non-manifold and inconsistently oriented edges.
-MeshTopology checkTopology(const TriangleMesh& mesh);
-
-/// Total area of the triangles, in the mesh's units squared.
-double meshArea(const TriangleMesh& mesh);
 
 /// Exact distance to a triangle mesh, signed by the winding number when the
 /// mesh is watertight. Thread-safe queries; O(log F) expected per distance.
@@ -93,19 +68,5 @@ private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };
-
-/// `count` points uniformly distributed by area on the mesh, deterministic
-/// for a seed (std::mt19937_64 and fixed arithmetic, so the same on every
-/// platform). `faces` (optional) receives the triangle of each point.
-/// @throw InputError the mesh has no area
-PointCloud sampleSurfacePoints(const TriangleMesh& mesh, std::size_t count,
-                               std::uint64_t seed,
-                               std::vector<int>* faces = nullptr);
-
-/// round(density * area) points (at least one), uniformly by area:
-/// `density` in points per unit area of the mesh's units.
-/// @throw ValueError density <= 0 or not finite; InputError no area
-PointCloud sampleSurfaceDensity(const TriangleMesh& mesh, double density,
-                                std::uint64_t seed);
 
 }  // namespace cloudsdf

@@ -41,14 +41,6 @@ struct VertexInfo {
 // along a point's normal that it needs to know (point_area.h grades up to it).
 constexpr double kPointDeepRunMax = 1.2;
 
-int findRoot(std::vector<int>& parent, int i) {
-    while (parent[i] != i) {
-        parent[i] = parent[parent[i]];
-        i = parent[i];
-    }
-    return i;
-}
-
 // Signed volume of the closed polyhedron between triangle (v0 v1 v2),
 // outward, and its moved copy (m0 m1 m2) beneath it.
 double prismVolume(const Vec3 v[3], const Vec3 m[3]) {
@@ -392,36 +384,6 @@ const char* leafAreaMethodName(LeafAreaMethod method) {
         case LeafAreaMethod::Steiner: return "steiner";
     }
     return "?";
-}
-
-double meshVolume(const TriangleMesh& mesh) {
-    if (mesh.vertices.empty()) return 0;
-    const Vec3 o = mesh.vertices[0];
-    double sum = 0;
-    for (const auto& t : mesh.triangles)
-        sum += (mesh.vertices[t[0]] - o).dot((mesh.vertices[t[1]] - o).cross(mesh.vertices[t[2]] - o));
-    return sum / 6.0;
-}
-
-int meshComponents(const TriangleMesh& mesh, std::vector<int>& label) {
-    std::vector<int> parent(mesh.vertices.size());
-    std::iota(parent.begin(), parent.end(), 0);
-    for (const auto& t : mesh.triangles) {
-        const int r0 = findRoot(parent, t[0]);
-        for (int k = 1; k < 3; ++k) {
-            const int r = findRoot(parent, t[k]);
-            if (r != r0) parent[r] = r0;
-        }
-    }
-    std::vector<int> id(mesh.vertices.size(), -1);
-    label.assign(mesh.triangles.size(), -1);
-    int count = 0;
-    for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
-        const int r = findRoot(parent, mesh.triangles[i][0]);
-        if (id[r] < 0) id[r] = count++;
-        label[i] = id[r];
-    }
-    return count;
 }
 
 AreaMeasure measureMesh(const TriangleMesh& mesh) {

@@ -18,7 +18,7 @@
 #include "cloudsdf/error.h"
 #include "cloudsdf/volume.h"
 #include "detail/mesh_read.h"
-#include "detail/pcd_reader.h"  // readWholeFile
+#include "detail/read_bytes.h"
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>

@@ -10,7 +10,7 @@
 
 #include "cloudsdf/error.h"
 #include "detail/words.h"
-#include "detail/pcd_reader.h"  // parseNumber
+#include "detail/read_bytes.h"
 
 #include <charconv>
 #include <cmath>

@@ -17,6 +17,7 @@
 // - ascii as PCL reads it: one point per line, only exactly empty lines
 //   skipped, every line must have exactly the declared number of values.
 #include "detail/pcd_reader.h"
+#include "detail/read_bytes.h"
 
 #include "cloudsdf/error.h"
 #include "detail/words.h"

@@ -1,9 +1,9 @@
 #include "cloudsdf/plane_distance.h"
 
 #include "cloudsdf/error.h"
+#include "detail/point_tree.h"
 
 #include <Eigen/Eigenvalues>
-#include <nanoflann.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -24,42 +24,19 @@ const char* distanceModeName(DistanceMode mode) {
 }
 
 namespace {
-struct Adaptor {
-    PointCloud points;
-    std::size_t kdtree_get_point_count() const { return points.size(); }
-    double kdtree_get_pt(std::size_t i, std::size_t d) const { return points[i][int(d)]; }
-    template <class B> bool kdtree_get_bbox(B&) const { return false; }
-};
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<
-    nanoflann::L2_Simple_Adaptor<double, Adaptor>, Adaptor, 3, std::uint32_t>;
 constexpr int kMaxQuery = 32;
 
-// nanoflann result set for the one nearest point within a known bound: the
-// bound prunes the tree from the start instead of after the first leaf.
-struct NearestWithin {
-    double worst;  // squared
-    std::uint32_t index = std::numeric_limits<std::uint32_t>::max();
-    bool full() const { return true; }
-    double worstDist() const { return worst; }
-    bool addPoint(double d2, std::uint32_t i) {
-        if (d2 < worst) { worst = d2; index = i; }
-        return true;
-    }
-};
 // |n0 . (p - p0)| / |p - p0| above this: p lies on another sheet (~30 deg).
 constexpr double kSameSheet = 0.5;
 }  // namespace
 
 struct PlaneDistance::Impl {
     PlaneDistanceSettings settings;
-    Adaptor data;
-    Tree tree;
+    detail::PointTree tree;
     std::vector<Vec3> normals;    // zero where no plane could be fitted
     std::vector<double> spacing;
     Impl(const PointCloud& p, const PlaneDistanceSettings& s)
-        : settings(s), data{p}, tree(3, data, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
-        tree.buildIndex();
-    }
+        : settings(s), tree(p) {}
 };
 
 PlaneDistance::PlaneDistance(const PointCloud& points, const PlaneDistanceSettings& settings) {
@@ -90,7 +67,7 @@ PlaneDistance::PlaneDistance(const PointCloud& points, const PlaneDistanceSettin
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             if (k < 1) continue;
             const std::size_t found =
-                impl_->tree.knnSearch(points[i].data(), k + 1, idx.data(), d2.data());
+                impl_->tree.nearest(points[i], k + 1, idx.data(), d2.data());
             impl_->spacing[i] = std::sqrt(d2[found - 1]) * std::sqrt(M_PI / double(found - 1));
             if (found < 3) continue;
             Vec3 mean = Vec3::Zero();
@@ -124,35 +101,16 @@ PlaneDistance::~PlaneDistance() = default;
 PlaneDistance::PlaneDistance(PlaneDistance&&) noexcept = default;
 PlaneDistance& PlaneDistance::operator=(PlaneDistance&&) noexcept = default;
 
-namespace {
-// Nearest point of `tree` to x, its squared distance in d2.
-std::uint32_t nearestPoint(const Tree& tree, const Vec3& x, double bound, double& d2) {
-    if (bound > 0) {
-        // a hair wider: the caller's bound is exact only in real arithmetic
-        const double b = bound * (1 + 1e-9) + 1e-12;
-        NearestWithin result{b * b};
-        tree.findNeighbors(result, x.data(), nanoflann::SearchParams());
-        if (result.index != std::numeric_limits<std::uint32_t>::max()) {
-            d2 = result.worst;
-            return result.index;
-        }
-    }
-    std::uint32_t idx = 0;
-    tree.knnSearch(x.data(), 1, &idx, &d2);
-    return idx;
-}
-}  // namespace
-
 double PlaneDistance::pointDistance(const Vec3& x, double bound) const {
     double d2 = 0;
-    nearestPoint(impl_->tree, x, bound, d2);
+    impl_->tree.nearest(x, d2, bound);
     return std::sqrt(d2);
 }
 
 std::size_t PlaneDistance::nearest(const Vec3& x, std::size_t k, std::uint32_t* index,
                                    double* squaredDistance) const {
     k = std::clamp<std::size_t>(k, 1, kMaxQuery);
-    return impl_->tree.knnSearch(x.data(), k, index, squaredDistance);
+    return impl_->tree.nearest(x, k, index, squaredDistance);
 }
 
 double PlaneDistance::operator()(const Vec3& x) const {
@@ -168,16 +126,16 @@ double PlaneDistance::operator()(const Vec3& x, double& nearest) const {
     // Most queries (a volume's band) are farther than blendEnd * h, where
     // the answer is eq. (3): one nearest neighbour decides that, at a
     // fraction of the cost of the full neighbourhood.
-    idx[0] = nearestPoint(m.tree, x, nearest, d2[0]);
+    idx[0] = m.tree.nearest(x, d2[0], nearest);
     const double d0 = nearest = std::sqrt(d2[0]);
     const double h = m.spacing[idx[0]];
     if (!(h > 0)) return d0;
     const double end = ps.blendEnd * h;
     if (d0 >= end) return d0;
-    const std::size_t found = m.tree.knnSearch(x.data(), std::size_t(ps.queryNeighbors), idx, d2);
+    const std::size_t found = m.tree.nearest(x, std::size_t(ps.queryNeighbors), idx, d2);
     const Vec3& n0 = m.normals[idx[0]];
     if (!(n0.squaredNorm() > 0)) return d0;
-    const Vec3& p0 = m.data.points[idx[0]];
+    const Vec3& p0 = m.tree.points()[idx[0]];
     // Signed distances to the planes of the nearest points, each normal
     // turned to agree with the nearest point's; points off the nearest
     // point's tangent plane (the far side of a thin part, the other face of
@@ -186,7 +144,7 @@ double PlaneDistance::operator()(const Vec3& x, double& nearest) const {
     double sum = 0, weight = 0;
     for (std::size_t j = 0; j < found; ++j) {
         const Vec3& n = m.normals[idx[j]];
-        const Vec3& p = m.data.points[idx[j]];
+        const Vec3& p = m.tree.points()[idx[j]];
         if (j > 0) {
             if (!(n.squaredNorm() > 0)) continue;
             const Vec3 e = p - p0;
@@ -207,7 +165,7 @@ double PlaneDistance::operator()(const Vec3& x, double& nearest) const {
     return (1 - s) * dp + s * d0;
 }
 
-const PointCloud& PlaneDistance::points() const { return impl_->data.points; }
+const PointCloud& PlaneDistance::points() const { return impl_->tree.points(); }
 const std::vector<Vec3>& PlaneDistance::normals() const { return impl_->normals; }
 const std::vector<double>& PlaneDistance::spacing() const { return impl_->spacing; }
 const PlaneDistanceSettings& PlaneDistance::settings() const { return impl_->settings; }

@@ -66,15 +66,22 @@ nlohmann::json orNull(bool known, const T& value) {
     return known ? nlohmann::json(value) : nlohmann::json(nullptr);
 }
 
+/// The parts of the surface, under the same keys in the total and in each
+/// component (null for a mesh input: no thickness, no leaves).
+void putSurfaceParts(nlohmann::json& j, const AreaMeasure& m, const PartMeasure& p) {
+    const bool t = m.hasThickness;
+    j["leaf_area"] = orNull(t, m.cloudArea(p.leafArea));
+    j["thick_area"] = orNull(t, m.cloudArea(p.thickArea));
+    j["thick_area_core"] = orNull(t, m.cloudArea(p.thickAreaCore));
+    j["thin_area"] = orNull(t, m.cloudArea(p.thinArea));
+}
+
 nlohmann::json componentJson(const AreaMeasure& m, const PartMeasure& p) {
     const bool t = m.hasThickness;
     nlohmann::json c;
     c["area"] = m.cloudArea(p.area);
     c["volume"] = m.cloudVolume(p.volume);
-    c["leaf_area"] = orNull(t, m.cloudArea(p.leafArea));
-    c["thick_area"] = orNull(t, m.cloudArea(p.thickArea));
-    c["thick_area_core"] = orNull(t, m.cloudArea(p.thickAreaCore));
-    c["thin_area"] = orNull(t, m.cloudArea(p.thinArea));
+    putSurfaceParts(c, m, p);
     c["area_normalized"] = orNull(t, p.area);
     c["volume_normalized"] = orNull(t, p.volume);
     c["leaf_area_normalized"] = orNull(t, p.leafArea);
@@ -96,10 +103,7 @@ std::string areaReportJson(const AreaMeasure& m, const MeasureSettings& settings
     j["units"] = volumeInput ? "cloud" : "mesh";
     j["total_area"] = m.cloudArea(p.area);
     j["volume"] = m.cloudVolume(p.volume);
-    j["leaf_area"] = orNull(t, m.cloudArea(p.leafArea));
-    j["thick_area"] = orNull(t, m.cloudArea(p.thickArea));
-    j["thick_area_core"] = orNull(t, m.cloudArea(p.thickAreaCore));
-    j["thin_area"] = orNull(t, m.cloudArea(p.thinArea));
+    putSurfaceParts(j, m, p);
     j["leaf_area_medial"] = orNull(t && m.hasMedial, m.cloudArea(p.leafAreaMedial));
     j["leaf_area_steiner"] = orNull(t, m.cloudArea(p.leafAreaSteiner));
     j["leaf_area_points"] = orNull(t && m.leafMethod == LeafAreaMethod::Points, m.cloudArea(p.leafAreaPoints));

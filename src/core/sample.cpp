@@ -4,10 +4,9 @@
 #include "cloudsdf/error.h"
 #include "cloudsdf/io.h"
 #include "cloudsdf/npz.h"
+#include "detail/point_tree.h"
 
 #include <openvdb/tools/Interpolation.h>
-
-#include <nanoflann.hpp>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -114,33 +113,19 @@ Eigen::Matrix3d copyRotation(int index, int count) {
 
 // --- the sampler ----------------------------------------------------------------
 
-namespace {
-struct SurfaceAdaptor {
-    const PointCloud* points;
-    std::size_t kdtree_get_point_count() const { return points->size(); }
-    double kdtree_get_pt(std::size_t i, std::size_t d) const { return (*points)[i][int(d)]; }
-    template <class B> bool kdtree_get_bbox(B&) const { return false; }
-};
-using SurfaceTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, SurfaceAdaptor>,
-                                                        SurfaceAdaptor, 3, std::uint32_t>;
-}  // namespace
-
 struct SdfSampler::Impl {
     const SdfVolume* volume = nullptr;
     TriangleMesh mesh;
     std::vector<double> cdf;  // inclusive prefix sums of triangle areas
     double area = 0;
     /// P_s (the volume's surface points), for the true distance beyond the band
-    SurfaceAdaptor adaptor{nullptr};
-    std::unique_ptr<SurfaceTree> tree;
+    std::unique_ptr<detail::PointTree> tree;
     float band = 0;  ///< the grid's background: |value| == band means beyond the band
 
     void buildTree() {
         band = volume->grid->background();
         if (volume->surfacePoints.empty()) return;  // then beyond-band values stay +-band
-        adaptor.points = &volume->surfacePoints;
-        tree = std::make_unique<SurfaceTree>(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-        tree->buildIndex();
+        tree = std::make_unique<detail::PointTree>(volume->surfacePoints);
     }
 
     /// The value at q (unrotated, normalized): the trilinear `v` inside the
@@ -151,11 +136,8 @@ struct SdfSampler::Impl {
     /// f = dist - eps outside, -dist - eps inside, never inside the band.
     float value(const Vec3& q, float v) const {
         if (!tree || std::abs(v) < band) return v;
-        std::uint32_t index = 0;
         double d2 = 0;
-        nanoflann::KNNResultSet<double, std::uint32_t> result(1);
-        result.init(&index, &d2);
-        tree->findNeighbors(result, q.data(), nanoflann::SearchParams());
+        tree->nearest(q, d2);
         const double d = std::sqrt(d2), eps = volume->info.eps();
         return v > 0 ? float(std::max<double>(band, d - eps)) : float(-std::max<double>(band, d + eps));
     }

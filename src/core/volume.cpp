@@ -390,8 +390,8 @@ VolumeInfo readInfo(const openvdb::GridBase& g) {
     VolumeInfo i;
     // volumes written before the solid sign carry no "sign": they are HPR's
     i.settings.sdf.sign = SignMode::Hpr;
-    forEachStored(i, [&g](const char* key, auto& value, Key key_kind) {
-        if (!fromMeta(g, key, value) && key_kind == Key::Required)
+    forEachStored(i, [&g](const char* key, auto& value, Key presence) {
+        if (!fromMeta(g, key, value) && presence == Key::Required)
             throw InputError(std::string("volume metadata '") + key + "' is missing or of the wrong type");
     });
     double voxelSize = 0;

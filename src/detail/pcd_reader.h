@@ -1,5 +1,5 @@
 #pragma once
-// Internal: the PCD reader (src/pcd_reader.cpp). Not part of the public API.
+// Internal: the PCD reader (src/core/pcd_reader.cpp). Not part of the public API.
 #include "cloudsdf/cloud.h"
 
 #include <string>
@@ -19,20 +19,5 @@ PointCloud readPcd(const std::string& path);
 
 /// The same from bytes already in memory (`path` only names them in errors).
 PointCloud readPcdBytes(const std::string& path, std::string_view data);
-
-/// A cloud from bytes already in memory, the format from `path`'s extension
-/// (.ply .pcd .xyz .txt .csv .pts; `path` only names them). For the fuzzers.
-PointCloud readCloudBytes(const std::string& path, std::string_view data);
-
-// Shared by all readers (defined in src/io.cpp), so every format reports
-// file-system errors in the same words.
-
-/// The whole file as bytes. @throw IoError "<path>: cannot open: <strerror>"
-/// (also for directories) or "<path>: cannot read: <strerror>".
-std::string readWholeFile(const std::string& path);
-
-/// Parse all of `token` as a decimal number (locale-independent; accepts a
-/// leading '+', "nan" and "inf"). False if any character is left over.
-bool parseNumber(std::string_view token, double& value);
 
 }  // namespace cloudsdf::detail

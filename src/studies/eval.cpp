@@ -161,14 +161,6 @@ TriangleMesh zeroSet(const Band& band, const std::vector<float>& distance, doubl
 
 }  // namespace
 
-TriangleMesh normalizeMesh(const TriangleMesh& mesh) {
-    if (mesh.vertices.empty()) throw InputError("the mesh has no vertices");
-    const Normalization n = fitUnitSphere(mesh.vertices);
-    TriangleMesh out = mesh;
-    for (Vec3& v : out.vertices) v = n.apply(v);
-    return out;
-}
-
 EvalReport evaluateMesh(const TriangleMesh& input, const std::string& name,
                         const EvalSettings& settings,
                         openvdb::util::NullInterrupter* interrupter) {

@@ -1,5 +1,5 @@
 // The point cloud reader on .ply bytes (src/io.cpp, src/pcd_reader.cpp).
 #include "fuzz_reader.h"
-#include "detail/pcd_reader.h"
+#include "detail/cloud_bytes.h"
 
 CLOUDSDF_FUZZ_READER([](std::string_view b) { cloudsdf::detail::readCloudBytes("fuzz.ply", b); })

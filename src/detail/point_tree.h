@@ -1,0 +1,76 @@
+#pragma once
+// nanoflann's k-d tree over a PointCloud it owns: the one index of points
+// that dist(x) (plane_distance.cpp) and the samples beyond the band
+// (sample.cpp) search. (The outlier filter searches PCL's float copy of the
+// cloud with its own adaptor: src/core/pcl/filter.cpp.)
+#include "cloudsdf/cloud.h"
+
+#include <nanoflann.hpp>
+
+#include <cstdint>
+#include <limits>
+#include <utility>
+
+namespace cloudsdf::detail {
+
+class PointTree {
+public:
+    explicit PointTree(PointCloud points)
+        : data_{std::move(points)}, tree_(3, data_, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
+        tree_.buildIndex();
+    }
+    PointTree(const PointTree&) = delete;  // the tree points into data_
+    PointTree& operator=(const PointTree&) = delete;
+
+    const PointCloud& points() const { return data_.points; }
+
+    /// Up to k nearest points, nearest first; returns how many were found.
+    std::size_t nearest(const Vec3& x, std::size_t k, std::uint32_t* index, double* squaredDistance) const {
+        return tree_.knnSearch(x.data(), k, index, squaredDistance);
+    }
+
+    /// The nearest point and its squared distance. `bound` > 0, when the
+    /// caller knows the nearest point lies within it, prunes the search from
+    /// the start instead of after the first leaf.
+    std::uint32_t nearest(const Vec3& x, double& squaredDistance, double bound = 0) const {
+        if (bound > 0) {
+            // a hair wider: the caller's bound is exact only in real arithmetic
+            const double b = bound * (1 + 1e-9) + 1e-12;
+            NearestWithin result{b * b};
+            tree_.findNeighbors(result, x.data(), nanoflann::SearchParams());
+            if (result.index != std::numeric_limits<std::uint32_t>::max()) {
+                squaredDistance = result.worst;
+                return result.index;
+            }
+        }
+        std::uint32_t index = 0;
+        tree_.knnSearch(x.data(), 1, &index, &squaredDistance);
+        return index;
+    }
+
+private:
+    struct Adaptor {
+        PointCloud points;
+        std::size_t kdtree_get_point_count() const { return points.size(); }
+        double kdtree_get_pt(std::size_t i, std::size_t d) const { return points[i][int(d)]; }
+        template <class B> bool kdtree_get_bbox(B&) const { return false; }
+    };
+    using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Adaptor>, Adaptor, 3,
+                                                     std::uint32_t>;
+    // nanoflann result set for the one nearest point within a known bound.
+    struct NearestWithin {
+        double worst;  // squared
+        std::uint32_t index = std::numeric_limits<std::uint32_t>::max();
+        bool full() const { return true; }
+        double worstDist() const { return worst; }
+        bool addPoint(double d2, std::uint32_t i) {
+            if (d2 < worst) { worst = d2; index = i; }
+            return true;
+        }
+    };
+
+    Adaptor data_;
+    Tree tree_;
+};
+
+}  // namespace cloudsdf::detail
