@@ -273,8 +273,9 @@ TEST(VisibilityModel, SurfaceSubsetDropsPointsBuriedInAThickShell) {
 
 TEST(VisibilityModel, ANoiseFreeSheetOverTheMemoryBudgetFailsClearly) {
     // Every point of a flat sample is a hull vertex from every view off its
-    // plane, so the sign hulls hold ~2n facets each: a large enough sheet
-    // must fail with a clear error, not exhaust memory.
+    // plane, so the sign hulls hold ~2n facets each: kept all k at once (as
+    // sign() keeps them; buildVolume sweeps them a few at a time instead), a
+    // large enough sheet must fail with a clear error, not exhaust memory.
     PointCloud disk;
     for (const Vec3& p : fibonacciSphere(10000, 1.0))
         if (p.z() > 0) disk.emplace_back(p.x(), p.y(), 0.0);
@@ -282,6 +283,7 @@ TEST(VisibilityModel, ANoiseFreeSheetOverTheMemoryBudgetFailsClearly) {
     s.memoryBudget = 4e6;  // bytes; one hull of this disk holds about 1.5 MB
     try {
         VisibilityModel model(disk, s, 1.8);
+        model.sign(Vec3(0, 0, 0.1));
         FAIL() << "no error";
     } catch (const InputError& e) {
         const std::string what = e.what();

@@ -77,6 +77,59 @@ TEST(Volume, UnitSphereSignsAndValuesMatchTheAnalyticSdf) {
     EXPECT_EQ(badValue, 0);
 }
 
+// buildVolume sweeps the views a few at a time, freeing each sign hull once
+// its voxels are asked (visibility.h); CloudSdf::sign keeps all k hulls and
+// asks them voxel by voxel. Both must give every voxel the same f, to the
+// bit: a closed random sphere (hidden voxels inside) and an open disk (every
+// voxel seen, the sweep stops early).
+TEST(Volume, TheViewSweepGivesEveryVoxelTheValueOfEqOne) {
+    std::mt19937_64 rng(11);
+    std::normal_distribution<double> g;
+    std::uniform_real_distribution<double> u(-1, 1);
+    PointCloud sphere, disk;
+    while (sphere.size() < 3000) sphere.push_back(Vec3(g(rng), g(rng), g(rng)).normalized());
+    while (disk.size() < 3000) {
+        const Vec3 p(u(rng), u(rng), 0);
+        if (p.norm() <= 1) disk.push_back(p);
+    }
+    for (const PointCloud* cloud : {&sphere, &disk}) {
+        SdfSettings s;
+        s.filter = false;
+        s.sign = SignMode::Hpr;  // eq. (2) alone: the solid sign corrects it afterwards
+        const CloudSdf sdf(*cloud, s);
+        VolumeSettings vs;
+        vs.resolution = 48;
+        const SdfVolume v = buildVolume(sdf, vs);
+        std::size_t checked = 0, hidden = 0, differ = 0;
+        const float band = v.grid->background();
+        for (auto it = v.grid->cbeginValueOn(); it; ++it) {
+            const openvdb::Vec3d w = v.grid->indexToWorld(it.getCoord());
+            const double f = sdf(Vec3(w.x(), w.y(), w.z()));
+            ++checked;
+            hidden += sdf.sign(Vec3(w.x(), w.y(), w.z())) < 0;
+            differ += !(std::abs(f) < band) || float(f) != *it;
+        }
+        EXPECT_GT(checked, 10000u);
+        EXPECT_EQ(differ, 0u) << (cloud == &sphere ? "sphere" : "disk");
+        if (cloud == &sphere) EXPECT_GT(hidden, checked / 10);  // the inside is hidden
+    }
+}
+
+// The sweep holds a batch of sign hulls, never all k: a noise-free sheet
+// whose k hulls exceed the budget (VisibilityModel.ANoiseFreeSheetOverThe-
+// MemoryBudgetFailsClearly) still converts under it.
+TEST(Volume, ANoiseFreeSheetConvertsWithTheHullsOfOneBatchAtATime) {
+    PointCloud disk;
+    for (const Vec3& p : fibonacciSphere(10000, 1.0))
+        if (p.z() > 0) disk.emplace_back(p.x(), p.y(), 0.0);
+    ConvertSettings s = settingsAt(48);
+    s.sdf.visibility.memoryBudget = 4e6;  // bytes; one hull of this disk holds about 1.5 MB, k = 50 of them 75 MB
+    const SdfVolume v = convertCloud(disk, s);
+    EXPECT_GT(v.grid->activeVoxelCount(), 1000u);
+    // an open sheet: every voxel seen, the whole band positive outside the eps slab
+    EXPECT_NEAR(valueAt(v, Vec3(0, 0, 0.1)), 0.1 - v.info.eps(), v.info.voxelSize());
+}
+
 TEST(Volume, TorusHoleIsOutside) {
     PointCloud cloud;
     std::mt19937 rng(1);

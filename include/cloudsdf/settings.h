@@ -51,9 +51,11 @@ struct VisibilitySettings {
     /// Surface-selection radius: R = 10^gammaSurface * max |p - C| over the
     /// cloud. See docs/parameters.md. {1.5}
     double gammaSurface = 1.5;
-    /// Bytes the k sign hulls may hold together {0: half the physical
-    /// memory}. Beyond it the model throws instead of exhausting memory:
-    /// on a noise-free sheet every point is a hull vertex from every view.
+    /// Bytes the k sign hulls may hold together when they are kept, as
+    /// CloudSdf::sign keeps them (eval, the Python module) {0: half the
+    /// physical memory}. Beyond it sign() throws instead of exhausting
+    /// memory: on a noise-free sheet every point is a hull vertex from every
+    /// view. (`convert` sweeps the views and holds a few hulls at a time.)
     double memoryBudget = 0;
     /// How each view's hull is computed {Lifted}
     HullAlgorithm hull = HullAlgorithm::Lifted;

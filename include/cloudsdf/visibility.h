@@ -17,6 +17,7 @@
 #include <openvdb/util/NullInterrupter.h>
 
 #include <cstdint>
+#include <memory>
 #include <utility>
 #include <vector>
 
@@ -114,7 +115,14 @@ private:
     std::vector<double> cellInner2_;
 };
 
-/// The k sign hulls of eq. (2) and the surface subset P_s (METHOD.md, 5).
+/// The surface subset P_s (METHOD.md, 5) and the k sign hulls of eq. (2).
+///
+/// The constructor builds each view's surface hull (P_s is their union) and
+/// keeps only its visible points. The sign hulls are built when first needed:
+/// all k at once, and kept, by sign(); or one view at a time by signHull(),
+/// for a caller that sweeps the views and frees each hull once its queries
+/// are answered (buildVolume: memory of a few hulls instead of k; on a
+/// noise-free cloud every point is a vertex of every hull).
 class VisibilityModel {
 public:
     /// @param points       #P filtered, normalized points
@@ -123,34 +131,44 @@ public:
     VisibilityModel(const PointCloud& points, const VisibilitySettings& settings,
                     double queryRadius,
                     openvdb::util::NullInterrupter* interrupter = nullptr);
+    ~VisibilityModel();
 
     /// vis(x) of eq. (2): +1 if some view sees x, else -1. `hint` (in/out) is
     /// the view to try first; pass the last answer's view for coherent
-    /// queries (it changes speed, never the answer). Thread-safe.
+    /// queries (it changes speed, never the answer). Thread-safe. The first
+    /// call builds and keeps the k sign hulls (settings.memoryBudget bounds
+    /// them: InputError beyond it).
     int sign(const Vec3& x, int* hint = nullptr) const;
 
-    /// The views that may see some point of the box [lo, hi]: every other
-    /// view hides all of it (ViewHull::hidesBox). In view order.
-    void viewsThatMaySee(const Vec3& lo, const Vec3& hi, std::vector<int>& views) const;
-    /// sign(x) asked of `views` only: the same answer for x in a box whose
-    /// viewsThatMaySee() they are. `hint` indexes `views`.
-    int sign(const Vec3& x, const std::vector<int>& views, int* hint) const;
+    /// View v's sign hull, built now: the hull sign() asks. Thread-safe.
+    ViewHull signHull(int view) const;
+    /// The order in which a sweep should visit the views: consecutive ones
+    /// far apart on the view sphere, so that a visible query meets a view
+    /// that sees it within the first few (speed only, never the answer).
+    std::vector<int> sweepOrder() const;
 
     /// P_s: union of the points visible from some view at the surface radius,
     /// as indices into the constructor's points, increasing.
     const std::vector<int>& surfaceIndices() const { return surface_; }
 
-    const std::vector<ViewHull>& signHulls() const { return hulls_; }
     const PointCloud& viewpoints() const { return views_; }
+    int viewCount() const { return int(views_.size()); }
     double signRadius() const { return signRadius_; }        ///< largest R used for the sign
     double surfaceRadius() const { return surfaceRadius_; }  ///< largest R used for P_s
     double queryRadius() const { return queryRadius_; }
 
 private:
+    const std::vector<ViewHull>& keptHulls() const;
+
+    PointCloud points_;
+    VisibilitySettings settings_;
     PointCloud views_;
-    std::vector<ViewHull> hulls_;
+    std::vector<std::vector<int>> surfaceVisible_;  // per view: its visible points at the surface radius
+    std::vector<double> signR_;                     // per view: the sign hull's flip radius
     std::vector<int> surface_;
     double signRadius_ = 0, surfaceRadius_ = 0, queryRadius_ = 0;
+    struct Kept;                                    // the k sign hulls, built once by sign()
+    std::unique_ptr<Kept> kept_;
 };
 
 }  // namespace cloudsdf

@@ -11,6 +11,7 @@ extern "C" {
 
 #include <Eigen/Geometry>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <array>
@@ -20,6 +21,9 @@ extern "C" {
 #include <cstring>
 #include <iterator>
 #include <memory>
+#include <mutex>
+#include <numeric>
+#include <optional>
 #include <unistd.h>
 
 namespace cloudsdf {
@@ -512,9 +516,22 @@ bool ViewHull::seesBruteForce(const Vec3& x) const {
 // ---------------------------------------------------------------------------
 // VisibilityModel
 
+namespace {
+std::string gib(double bytes) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.2f GiB", bytes / double(1 << 30));
+    return text;
+}
+}  // namespace
+
+struct VisibilityModel::Kept {
+    std::once_flag once;
+    std::vector<ViewHull> hulls;
+};
+
 VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySettings& s,
                                  double queryRadius, openvdb::util::NullInterrupter* interrupter)
-    : queryRadius_(queryRadius) {
+    : points_(points), settings_(s), queryRadius_(queryRadius), kept_(std::make_unique<Kept>()) {
     if (s.views < 1 || s.views > 10000) throw ValueError("views must be in 1..10000");
     if (!(s.gammaSign >= 0 && s.gammaSign <= 6) || !(s.gammaSurface >= 0 && s.gammaSurface <= 6))
         throw ValueError("HPR gamma must be in 0..6");
@@ -528,93 +545,105 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
                          std::to_string(s.viewRadius) + "); normalize the cloud");
 
     const int k = s.views;
-    std::vector<std::unique_ptr<ViewHull>> signHulls(k);
-    std::vector<std::vector<int>> surfaceVisible(k);
-    std::vector<double> signR(k), surfaceR(k);
+    surfaceVisible_.resize(k);
+    signR_.resize(k);
+    std::vector<double> surfaceR(k);
     if (interrupter) interrupter->start("Hidden point removal");
-    // One task per view, each single-threaded Qhull. The surface hull goes
-    // first: a point visible at the sign radius is nearly always visible at
-    // the (larger) surface radius too, so its visible points are the sign
-    // hull's likely vertices and usually its only Qhull input (exact either
-    // way; see ViewHull).
+    // One task per view, each hull single-threaded.
     std::atomic<int> finished{0};
-    const double budget = s.memoryBudget > 0 ? s.memoryBudget
-                                             : 0.5 * double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGESIZE));
-    std::atomic<std::size_t> held{0}, visibleSum{0};
-    std::atomic<bool> overBudget{false};
     tbb::parallel_for(0, k, [&](int v) {
-        if (overBudget || (interrupter && interrupter->wasInterrupted(100 * finished / k))) return;
+        if (interrupter && interrupter->wasInterrupted(100 * finished / k)) return;
         const Vec3& c = views_[v];
         double far = 0;
         for (const Vec3& p : points) far = std::max(far, (p - c).norm());
         surfaceR[v] = far * std::pow(10.0, s.gammaSurface);
-        surfaceVisible[v] = ViewHull(points, c, surfaceR[v], false, true, nullptr, s.hull).visibleIndices();
+        surfaceVisible_[v] = ViewHull(points, c, surfaceR[v], false, true, nullptr, s.hull).visibleIndices();
         // The sign hull must contain every later query in its flip sphere.
-        signR[v] = (c.norm() + queryRadius_) * std::pow(10.0, s.gammaSign);
-        const bool nested = s.gammaSign <= s.gammaSurface;
-        signHulls[v] = std::make_unique<ViewHull>(points, c, signR[v], true, true,
-                                                  nested ? &surfaceVisible[v] : nullptr, s.hull);
-        visibleSum += signHulls[v]->visibleIndices().size();
-        if (double(held += signHulls[v]->memoryBytes()) > budget) overBudget = true;
+        signR_[v] = (c.norm() + queryRadius_) * std::pow(10.0, s.gammaSign);
         ++finished;
     });
-    if (overBudget) {
-        // what all k would hold, from the ones built
-        const double perView = double(held) / std::max(1, int(finished));
-        auto gib = [](double bytes) {
-            char text[32];
-            std::snprintf(text, sizeof text, "%.2f GiB", bytes / double(1 << 30));
-            return std::string(text);
-        };
-        throw InputError("exact hidden point removal would hold about " + gib(perView * k) +
-                         " of hulls (limit " + gib(budget) + "): about " +
-                         std::to_string(visibleSum / std::max(1, int(finished))) + " of " +
-                         std::to_string(points.size()) +
-                         " points are visible from each view, as on a noise-free sheet; "
-                         "subsample the cloud, add noise, or use fewer views");
-    }
     if (interrupter) {
         const bool stop = interrupter->wasInterrupted(100);
         interrupter->end();
         if (stop) throw Interrupted();
     }
-    hulls_.reserve(k);
-    for (auto& h : signHulls) hulls_.push_back(std::move(*h));
-    signRadius_ = *std::max_element(signR.begin(), signR.end());
+    signRadius_ = *std::max_element(signR_.begin(), signR_.end());
     surfaceRadius_ = *std::max_element(surfaceR.begin(), surfaceR.end());
 
     std::vector<char> inSurface(points.size(), 0);
-    for (const auto& vis : surfaceVisible)
+    for (const auto& vis : surfaceVisible_)
         for (int i : vis) inSurface[i] = 1;
     for (std::size_t i = 0; i < points.size(); ++i)
         if (inSurface[i]) surface_.push_back(int(i));
 }
 
-void VisibilityModel::viewsThatMaySee(const Vec3& lo, const Vec3& hi, std::vector<int>& views) const {
-    views.clear();
-    for (int v = 0; v < int(hulls_.size()); ++v)
-        if (!hulls_[v].hidesBox(lo, hi)) views.push_back(v);
+VisibilityModel::~VisibilityModel() = default;
+
+ViewHull VisibilityModel::signHull(int v) const {
+    // A point visible at the sign radius is nearly always visible at the
+    // (larger) surface radius too, so the surface hull's visible points are
+    // the sign hull's likely vertices and usually its only input (exact
+    // either way; see ViewHull).
+    const bool nested = settings_.gammaSign <= settings_.gammaSurface;
+    return ViewHull(points_, views_[v], signR_[v], true, true, nested ? &surfaceVisible_[v] : nullptr,
+                    settings_.hull);
 }
 
-int VisibilityModel::sign(const Vec3& x, const std::vector<int>& views, int* hint) const {
-    const int k = int(views.size());
-    const int first = *hint >= 0 && *hint < k ? *hint : 0;
-    for (int step = 0; step < k; ++step) {
-        const int v = (first + step) % k;
-        if (hulls_[views[v]].sees(x)) {
-            *hint = v;
-            return 1;
+std::vector<int> VisibilityModel::sweepOrder() const {
+    // Fibonacci view v sits at height 1 - (2v + 1) / k: neighbours in index
+    // look from nearly the same height. Stepping by the coprime nearest to
+    // k / golden ratio^2 alternates between far heights.
+    const int k = viewCount();
+    int step = std::max(1, int(std::lround(0.381966 * k)));
+    while (std::gcd(step, k) != 1) ++step;
+    std::vector<int> order(k);
+    for (int j = 0; j < k; ++j) order[j] = int((std::int64_t(j) * step) % k);
+    return order;
+}
+
+const std::vector<ViewHull>& VisibilityModel::keptHulls() const {
+    std::call_once(kept_->once, [this] {
+        const int k = viewCount();
+        const double budget = settings_.memoryBudget > 0
+                                  ? settings_.memoryBudget
+                                  : 0.5 * double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGESIZE));
+        std::vector<std::optional<ViewHull>> built(k);
+        std::atomic<std::size_t> held{0}, visibleSum{0};
+        std::atomic<int> finished{0};
+        std::atomic<bool> overBudget{false};
+        // Isolated: a caller inside a parallel loop must not pick up, while it
+        // waits here, another of its own tasks that would wait for this once.
+        tbb::this_task_arena::isolate([&] {
+            tbb::parallel_for(0, k, [&](int v) {
+                if (overBudget) return;
+                built[v].emplace(signHull(v));
+                visibleSum += built[v]->visibleIndices().size();
+                if (double(held += built[v]->memoryBytes()) > budget) overBudget = true;
+                ++finished;
+            });
+        });
+        if (overBudget) {
+            const double perView = double(held) / std::max(1, int(finished));  // what all k would hold
+            throw InputError("exact hidden point removal would hold about " + gib(perView * k) +
+                             " of hulls (limit " + gib(budget) + "): about " +
+                             std::to_string(visibleSum / std::max(1, int(finished))) + " of " +
+                             std::to_string(points_.size()) +
+                             " points are visible from each view, as on a noise-free sheet; "
+                             "subsample the cloud, add noise, or use fewer views");
         }
-    }
-    return -1;
+        kept_->hulls.reserve(k);
+        for (auto& h : built) kept_->hulls.push_back(std::move(*h));
+    });
+    return kept_->hulls;
 }
 
 int VisibilityModel::sign(const Vec3& x, int* hint) const {
-    const int k = int(hulls_.size());
+    const std::vector<ViewHull>& hulls = keptHulls();
+    const int k = int(hulls.size());
     const int first = hint && *hint >= 0 && *hint < k ? *hint : 0;
     for (int step = 0; step < k; ++step) {
         const int v = (first + step) % k;
-        if (hulls_[v].sees(x)) {
+        if (hulls[v].sees(x)) {
             if (hint) *hint = v;
             return 1;
         }

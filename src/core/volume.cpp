@@ -14,14 +14,16 @@
 #include <openvdb/tools/SignedFloodFill.h>
 #include <openvdb/tree/LeafManager.h>
 
-#include <tbb/enumerable_thread_specific.h>
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 namespace cloudsdf {
@@ -75,11 +77,28 @@ struct BandShape {
     double reach = 0;  ///< band + eps: dist beyond it leaves a voxel inactive
 };
 
-/// f of eq. (1) at every voxel of one leaf: the value where |f| < band
-/// (active), +-band beyond (inactive; the flood fill sets the sign of those
-/// beyond reach). `views` is scratch space for the views that may see it.
-void sampleLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const openvdb::math::Transform& transform,
-                const BandShape& shape, std::vector<int>& views) {
+/// What a leaf's voxels hold while the views are swept. Where dist < reach
+/// the sign decides the value: the leaf holds the value for a voxel some view
+/// sees (f = dist - eps), this its value if none does (f = -dist - eps), so
+/// the sign is all that is left to find and dist is computed once.
+struct PendingSign {
+    openvdb::util::NodeMask<3> needed;          ///< dist < reach: the sign matters
+    openvdb::util::NodeMask<3> unseen;          ///< needed, and no view has seen it yet
+    openvdb::util::NodeMask<3> activeIfHidden;  ///< |-dist - eps| < band
+    std::vector<float> hiddenValue;             ///< per needed voxel, in offset order
+};
+
+/// f as the voxel keeps it: the value where |f| < band (active), +-band
+/// beyond (inactive; the flood fill sets the sign of those beyond reach).
+bool bandValue(double f, double band, float& value) {
+    const bool active = std::abs(f) < band;
+    value = active ? float(f) : (f > 0 ? float(band) : -float(band));
+    return active;
+}
+
+/// dist(x) at every voxel of one leaf, and both values eq. (1) can give it.
+void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const openvdb::math::Transform& transform,
+                  const BandShape& shape, PendingSign& pending) {
     const double reach = shape.reach;
     const float fBand = float(shape.band);
     const double leafHalfDiagonal = 3.5 * std::sqrt(3.0) * shape.voxel;
@@ -87,10 +106,6 @@ void sampleLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const openvd
     const Vec3 centre(c.x(), c.y(), c.z());
     const double centreNearest = sdf.pointDistance(centre);
     if (centreNearest - leafHalfDiagonal - sdf.distanceSlack() > reach) return;
-    int hint = 0;
-    // The views that may see some voxel of this leaf, found at its first
-    // sign query: the others hide all of it (the same answers).
-    bool viewsKnown = false;
     // Bounds on the distance to the nearest surface point, carried from
     // voxel to voxel by the triangle inequality: voxels that are surely
     // beyond reach are skipped, the rest search within the upper bound.
@@ -109,27 +124,74 @@ void sampleLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const openvd
             d = sdf.distance(x, nearest);
             lo = hi = nearest;
         }
-        if (d >= reach) {  // |f| >= band; sign is set by the flood fill
+        if (d >= reach) {  // |f| >= band whatever the sign
             v.setValue(fBand);
             v.setValueOff();
             continue;
         }
-        if (!viewsKnown) {
-            const openvdb::Vec3d a = transform.indexToWorld(leaf.origin());
-            const openvdb::Vec3d b = transform.indexToWorld(leaf.origin() + Coord(7));
-            const Vec3 pad = Vec3::Constant(1e-9);
-            sdf.visibility().viewsThatMaySee(Vec3(a.x(), a.y(), a.z()) - pad, Vec3(b.x(), b.y(), b.z()) + pad, views);
-            viewsKnown = true;
-        }
-        const double f = sdf.visibility().sign(x, views, &hint) * d - shape.eps;
-        if (std::abs(f) >= shape.band) {
-            v.setValue(f > 0 ? fBand : -fBand);
-            v.setValueOff();
-        } else {
-            v.setValue(float(f));
-            v.setValueOn();
-        }
+        float value = 0;
+        const bool active = bandValue(d - shape.eps, shape.band, value);
+        v.setValue(value);
+        leaf.setActiveState(v.pos(), active);
+        pending.needed.setOn(v.pos());
+        if (bandValue(-d - shape.eps, shape.band, value)) pending.activeIfHidden.setOn(v.pos());
+        pending.hiddenValue.push_back(value);
     }
+    pending.unseen = pending.needed;
+}
+
+/// vis(x) of eq. (2) at every needed voxel, the views swept a few at a time
+/// (as many as threads): each batch's sign hulls are built, asked by every
+/// voxel no earlier view has seen, and freed. A voxel no view sees takes its
+/// hidden value. The same answers as asking all k hulls voxel by voxel.
+void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<PendingSign>& pending,
+                 const VisibilityModel& visibility, const openvdb::math::Transform& transform,
+                 openvdb::util::NullInterrupter* interrupter) {
+    const detail::PhaseScope phase(interrupter, "Sign per voxel");
+    std::vector<std::size_t> open;  // leaves with a voxel no view has seen yet
+    for (std::size_t l = 0; l < pending.size(); ++l)
+        if (!pending[l].unseen.isOff()) open.push_back(l);
+    const std::vector<int> order = visibility.sweepOrder();
+    const int k = int(order.size());
+    const int batch = std::clamp(tbb::this_task_arena::max_concurrency(), 1, k);
+    for (int first = 0; first < k && !open.empty(); first += batch) {
+        if (interrupter && interrupter->wasInterrupted(100 * first / k)) throw Interrupted();
+        const int m = std::min(batch, k - first);
+        std::vector<std::optional<ViewHull>> hulls(m);
+        tbb::parallel_for(0, m, [&](int j) { hulls[j].emplace(visibility.signHull(order[first + j])); });
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, open.size(), 4), [&](const auto& range) {
+            for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                const FloatTree::LeafNodeType& leaf = leaves.leaf(open[i]);
+                PendingSign& p = pending[open[i]];
+                const openvdb::Vec3d a = transform.indexToWorld(leaf.origin());
+                const openvdb::Vec3d b = transform.indexToWorld(leaf.origin() + Coord(7));
+                const Vec3 pad = Vec3::Constant(1e-9);
+                const Vec3 lo = Vec3(a.x(), a.y(), a.z()) - pad, hi = Vec3(b.x(), b.y(), b.z()) + pad;
+                for (const auto& hull : hulls) {
+                    if (p.unseen.isOff()) break;
+                    if (hull->hidesBox(lo, hi)) continue;  // no voxel of the leaf is seen from here
+                    for (auto on = p.unseen.beginOn(); on; ++on) {
+                        const openvdb::Vec3d w = transform.indexToWorld(leaf.offsetToGlobalCoord(on.pos()));
+                        if (hull->sees(Vec3(w.x(), w.y(), w.z()))) p.unseen.setOff(on.pos());
+                    }
+                }
+            }
+        });
+        open.erase(std::remove_if(open.begin(), open.end(), [&](std::size_t l) { return pending[l].unseen.isOff(); }),
+                   open.end());
+    }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, open.size(), 16), [&](const auto& range) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+            FloatTree::LeafNodeType& leaf = leaves.leaf(open[i]);
+            const PendingSign& p = pending[open[i]];
+            std::size_t n = 0;
+            for (auto on = p.needed.beginOn(); on; ++on, ++n)
+                if (p.unseen.isOn(on.pos())) {
+                    leaf.setValueOnly(on.pos(), p.hiddenValue[n]);
+                    leaf.setActiveState(on.pos(), p.activeIfHidden.isOn(on.pos()));
+                }
+        }
+    });
 }
 
 /// Leaves with no active voxel carry no sign information: drop them and let
@@ -190,13 +252,16 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     FloatTree& tree = grid->tree();
     for (const Coord& origin : bandLeafOrigins(surface, *transform, shape.reach)) tree.touchLeaf(origin);
 
-    // f of eq. (1) at every voxel of every leaf, in parallel over leaves.
+    // f of eq. (1) at every voxel of every leaf: dist in parallel over
+    // leaves, then vis(x) view by view.
     openvdb::tree::LeafManager<FloatTree> leaves(tree);
-    tbb::enumerable_thread_specific<std::vector<int>> leafViews;
-    detail::parallelPhase(interrupter, "Signed distance per voxel", leaves.leafCount(), 4,
+    std::vector<PendingSign> pending(leaves.leafCount());
+    detail::parallelPhase(interrupter, "Distance per voxel", leaves.leafCount(), 4,
                           [&](std::size_t begin, std::size_t end) {
-        for (std::size_t l = begin; l != end; ++l) sampleLeaf(leaves.leaf(l), sdf, *transform, shape, leafViews.local());
+        for (std::size_t l = begin; l != end; ++l) distanceLeaf(leaves.leaf(l), sdf, *transform, shape, pending[l]);
     });
+    signBySweep(leaves, pending, sdf.visibility(), *transform, interrupter);
+    pending = {};
     SolidSignStats solid;
     if (sdf.settings().sign == SignMode::Solid)
         solid = makeClosedPartsSolid(tree, *transform, sdf, shape.band, interrupter);

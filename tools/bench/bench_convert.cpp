@@ -1,5 +1,7 @@
 // cloudsdf-bench: times `convert` phase by phase on a real cloud and prints a
-// table (read, filter, HPR, voxels, write; band voxels; peak memory), then
+// table (read, filter, HPR (the surface hulls), distance index, dist and
+// vis per voxel (vis: the sign hulls' sweep, their building included), the
+// solid sign, write; band voxels; peak memory), then
 // the stages that read its 256^3 volume: `sample` (500,000 DeepSDF samples
 // and the .npz), `mesh` (+ .ply) and `area` (its default points estimator
 // and the medial one). Each run is a child process so its peak memory and
@@ -19,7 +21,6 @@
 #include <cloudsdf/io.h>
 #include <cloudsdf/measure.h>
 #include <cloudsdf/mesh.h>
-#include <cloudsdf/mesh_sdf.h>
 #include <cloudsdf/sample.h>
 #include <cloudsdf/volume.h>
 
@@ -67,7 +68,7 @@ struct PhaseTimer : openvdb::util::NullInterrupter {
 };
 
 struct Row {
-    double read = 0, filter = 0, hpr = 0, index = 0, voxels = 0, sign = 0, write = 0, total = 0;
+    double read = 0, filter = 0, hpr = 0, index = 0, dist = 0, vis = 0, solid = 0, write = 0, total = 0;
     double bandVoxels = 0, surface = 0, filtered = 0;
     double cpu = 0;  // user + system seconds of the whole run (all threads)
 };
@@ -91,9 +92,10 @@ Row runOnce(const std::string& cloudPath, int resolution, const std::string& out
     r.filter = timer.seconds["Outlier removal"];
     r.hpr = timer.seconds["Hidden point removal"];
     r.index = timer.seconds["Distance index"];
-    r.voxels = timer.seconds["Signed distance per voxel"];
+    r.dist = timer.seconds["Distance per voxel"];
+    r.vis = timer.seconds["Sign per voxel"];  // the sign hulls' sweep, their building included
     for (const auto& [name, sec] : timer.seconds)  // the solid sign's phases (solid_sign.h)
-        if (name.rfind("Enclosed regions", 0) == 0 || name.rfind("Closed parts", 0) == 0) r.sign += sec;
+        if (name.rfind("Enclosed regions", 0) == 0 || name.rfind("Closed parts", 0) == 0) r.solid += sec;
     r.write = std::chrono::duration<double>(t3 - t2).count();
     r.total = std::chrono::duration<double>(t3 - t0).count();
     r.bandVoxels = double(v.info.activeVoxels);
@@ -307,8 +309,8 @@ bool convertRows(const std::string& label, const std::string& cloudPath, const s
         }
         std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.total < b.total; });
         const Row& m = rows[rows.size() / 2];
-        std::printf("%-14s %6d %7.3f %7.3f %7.3f %7.3f %8.3f %7.3f %7.3f %8.3f %8.3f %11.0f %9.0f %9.0f\n",
-                    label.c_str(), res, m.read, m.filter, m.hpr, m.index, m.voxels, m.sign, m.write, m.total, m.cpu,
+        std::printf("%-14s %6d %7.3f %7.3f %7.3f %7.3f %7.3f %7.3f %7.3f %7.3f %8.3f %8.3f %11.0f %9.0f %9.0f\n",
+                    label.c_str(), res, m.read, m.filter, m.hpr, m.index, m.dist, m.vis, m.solid, m.write, m.total, m.cpu,
                     m.bandVoxels, m.surface, peakMiB);
         std::fflush(stdout);
     }
@@ -316,8 +318,8 @@ bool convertRows(const std::string& label, const std::string& cloudPath, const s
 }
 
 void printHeader() {
-    std::printf("%-14s %6s %7s %7s %7s %7s %8s %7s %7s %8s %8s %11s %9s %9s\n", "cloud", "res", "read", "filter",
-                "hpr", "index", "voxels", "sign", "write", "wall", "cpu", "band vox", "surface", "peak MiB");
+    std::printf("%-14s %6s %7s %7s %7s %7s %7s %7s %7s %7s %8s %8s %11s %9s %9s\n", "cloud", "res", "read", "filter",
+                "hpr", "index", "dist", "vis", "solid", "write", "wall", "cpu", "band vox", "surface", "peak MiB");
 }
 
 std::string stem(const std::string& path) {
@@ -341,7 +343,7 @@ int main(int argc, char** argv) {
     app.add_option("--gamma-sign", visibility.gammaSign, "sign-test HPR gamma")->capture_default_str();
     app.add_option("--gamma-surface", visibility.gammaSurface, "surface HPR gamma")->capture_default_str();
     std::string sign = signModeName(SdfSettings{}.sign);
-    app.add_option("--sign", sign, "vis(x): hpr or solid (the sign column: the solid sign's own phases)")
+    app.add_option("--sign", sign, "vis(x): hpr or solid (the solid column: the solid sign's own phases)")
         ->capture_default_str()->check(CLI::IsMember({"hpr", "solid"}));
     std::vector<std::string> meshes;
     std::size_t meshPoints = 100000;
