@@ -76,7 +76,10 @@ private:
 };
 
 /// The distance a CloudSdf uses, chosen at run time: one object that
-/// answers either eq. (3) or PlaneDistance. Thread-safe.
+/// answers either eq. (3) or PlaneDistance. Thread-safe. The tangent planes
+/// and spacings are fitted in either mode: the solid sign orients and
+/// blends them (solid_sign.cpp) and the volume culls with the spacing
+/// (CloudSdf::distanceSlack), whichever distance eq. (1) uses.
 ///
 ///     SurfaceDistance dist(surfacePoints, DistanceMode::Plane);
 ///     double d = dist(x);
