@@ -4,7 +4,8 @@
 # OpenVDB), so they build in a minute; fuzz_vdb links the whole library.
 add_library(cloudsdf_readers STATIC
   ${PROJECT_SOURCE_DIR}/src/core/io.cpp ${PROJECT_SOURCE_DIR}/src/core/pcd_reader.cpp
-  ${PROJECT_SOURCE_DIR}/src/core/mesh_read.cpp ${PROJECT_SOURCE_DIR}/src/core/atomic_file.cpp)
+  ${PROJECT_SOURCE_DIR}/src/core/mesh_read.cpp ${PROJECT_SOURCE_DIR}/src/core/atomic_file.cpp
+  ${PROJECT_SOURCE_DIR}/src/core/read_bytes.cpp)
 target_include_directories(cloudsdf_readers PUBLIC ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/src)
 target_compile_definitions(cloudsdf_readers PRIVATE CLOUDSDF_VERSION="${PROJECT_VERSION}")
 target_link_libraries(cloudsdf_readers PUBLIC Eigen3::Eigen)
