@@ -6,6 +6,7 @@
 
 #include <cloudsdf/measure.h>
 #include <cloudsdf/mesh.h>
+#include <cloudsdf/mesh_sdf.h>
 #include <cloudsdf/sample.h>
 #include <cloudsdf/volume.h>
 
@@ -184,11 +185,52 @@ TEST(SolidSign, AnOpenSheetIsClosedByEpsExactlyAsBefore) {
     const SdfVolume a = convert(disk, SignMode::Hpr), b = convert(disk, SignMode::Solid);
     EXPECT_EQ(b.info.signEnclosedVoxels, 0u);
     EXPECT_EQ(b.info.signWallVoxelsChanged, 0u);
+    EXPECT_EQ(b.info.signWindingVoxelsChanged, 0u);
     ASSERT_EQ(a.grid->activeVoxelCount(), b.grid->activeVoxelCount());
     auto acc = b.grid->getConstAccessor();
     std::size_t differ = 0;
     for (auto it = a.grid->cbeginValueOn(); it; ++it) differ += acc.getValue(it.getCoord()) != *it;
     EXPECT_EQ(differ, 0u);
+}
+
+// A closed mesh sampled sparsely at random (300 points per unit area of the
+// normalized mesh, eps 0): the inside right at points farther than 0.02 from
+// the surface, true sign from the mesh's winding number (docs/parameters.md,
+// "Sign": 99.5% asked; HPR alone gets 82-84%).
+double insideAccuracy(const std::string& meshPath, SignMode sign, double& outside) {
+    const TriangleMesh mesh = normalizeMesh(readMesh(meshPath));
+    const PointCloud cloud = sampleSurfaceDensity(mesh, 300, 7);
+    ConvertSettings s;
+    s.sdf.sign = sign;
+    s.sdf.eps = 0;
+    s.sdf.filter = false;
+    s.volume.resolution = 128;
+    const SdfVolume v = convertCloud(cloud, s);
+    const MeshSdf truth(mesh);
+    auto acc = v.grid->getConstAccessor();
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(-1, 1);
+    std::size_t in = 0, inRight = 0, out = 0, outRight = 0;
+    for (int i = 0; i < 40000; ++i) {
+        const Vec3 q(u(rng), u(rng), u(rng));  // normalized units
+        const double t = truth(q / v.info.scale - v.info.offset) * v.info.scale;
+        if (std::abs(t) <= 0.02) continue;
+        const float f = acc.getValue(v.grid->transform().worldToIndexCellCentered(openvdb::Vec3d(q.x(), q.y(), q.z())));
+        if (t < 0) { ++in; inRight += f < 0; }
+        else { ++out; outRight += f > 0; }
+    }
+    outside = double(outRight) / double(out);
+    return double(inRight) / double(in);
+}
+
+TEST(SolidSign, SparseRandomMeshSamplesAreSolidInside) {
+    for (const char* name : {"meshes/spot.obj", "meshes/fandisk.obj"}) {
+        CLOUDSDF_REQUIRE_SHARED(path, name);
+        double outside = 0;
+        EXPECT_GE(insideAccuracy(path, SignMode::Solid, outside), 0.995) << name;
+        EXPECT_GE(outside, 0.999) << name;
+        EXPECT_LT(insideAccuracy(path, SignMode::Hpr, outside), 0.95) << name << ": the paper's sign leaks";
+    }
 }
 
 TEST(SolidSign, OlderVolumesReadAsHpr) {

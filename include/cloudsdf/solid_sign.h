@@ -5,8 +5,8 @@
 // clouds: a point just under the surface sees a view through the gap between
 // front points (docs/parameters.md, the chord sag), so volumes get inner
 // bubbles and the values just under the surface come out as dist - eps
-// instead of -dist - eps. Two corrections of the sampled band, both exact
-// consequences of what a scanner can have seen:
+// instead of -dist - eps. Three corrections of the sampled band, the first two
+// exact consequences of what a scanner can have seen:
 //
 //  1. Enclosed regions. A region of f > 0 outside the walls {dist < wall}
 //     (wall = max(eps, 2 voxels, the sample spacing)) that is not connected to the outside of
@@ -21,6 +21,12 @@
 //     distance of its nearest points (the same weights as PlaneDistance).
 //     Open sheets (a leaf: outside on both sides) keep vis(x), so they are
 //     closed by eps exactly as before.
+//  3. Seen voxels near a closed part. Each surface point's normal is turned
+//     towards the side most of the views that see it lie on; the
+//     generalized winding number of the oriented points (Barill et al. 2018)
+//     makes a seen voxel within two walls of the surface inside where it
+//     exceeds 1/2 and a point whose views agree is among its nearest. A
+//     leaf is seen from both sides: its views disagree and it decides nothing.
 //
 // Deterministic: every decision depends on the band's values only, never on
 // the order of the threads.
@@ -41,6 +47,8 @@ struct SolidSignStats {
     std::size_t enclosedVoxels = 0;    ///< voxels of f > 0 found enclosed and made inside
     std::size_t wallVoxelsChanged = 0; ///< voxels under the surface whose sign the normals changed
     std::size_t closedPoints = 0;      ///< surface points found on a closed part
+    std::size_t orientedPoints = 0;    ///< surface points the winding number counts
+    std::size_t windingVoxelsChanged = 0; ///< seen voxels the winding number made inside
     double wall = 0;                   ///< the wall half-thickness used, normalized units
 };
 

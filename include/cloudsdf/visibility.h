@@ -150,6 +150,9 @@ public:
     /// P_s: union of the points visible from some view at the surface radius,
     /// as indices into the constructor's points, increasing.
     const std::vector<int>& surfaceIndices() const { return surface_; }
+    /// The points view v sees at the surface radius, as indices into the
+    /// constructor's points, increasing (P_s is their union).
+    const std::vector<int>& surfaceVisible(int view) const { return surfaceVisible_[std::size_t(view)]; }
 
     const PointCloud& viewpoints() const { return views_; }
     int viewCount() const { return int(views_.size()); }

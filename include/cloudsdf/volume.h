@@ -39,6 +39,7 @@ struct VolumeInfo {
     double signWall = 0;             ///< solid: the wall half-thickness (solid_sign.h)
     std::uint64_t signEnclosedVoxels = 0;  ///< solid: voxels found enclosed and made inside
     std::uint64_t signWallVoxelsChanged = 0;  ///< solid: voxels under the surface re-signed
+    std::uint64_t signWindingVoxelsChanged = 0;  ///< solid: seen voxels the winding number made inside
     /// The frame writeVolume stores the "sdf" grid in (metadata "frame"):
     /// "normalized" (voxel centres at (i + 0.5) * voxelSize, values in
     /// normalized units; DeepSDF's frame) {default}, or "cloud": the grid's

@@ -22,6 +22,7 @@ std::string volumeReportJson(const SdfVolume& v, const std::string& file, int in
     j["sign_wall"] = i.signWall;
     j["sign_enclosed_voxels"] = i.signEnclosedVoxels;
     j["sign_wall_voxels_changed"] = i.signWallVoxelsChanged;
+    j["sign_winding_voxels_changed"] = i.signWindingVoxelsChanged;
     j["views"] = i.settings.sdf.visibility.views;
     j["view_radius"] = i.settings.sdf.visibility.viewRadius;
     j["gamma_sign"] = i.settings.sdf.visibility.gammaSign;

@@ -1,6 +1,8 @@
 #include "cloudsdf/solid_sign.h"
 
 #include "detail/phase.h"
+#include "detail/point_tree.h"
+#include "detail/winding_number.h"
 
 #include <openvdb/tree/LeafManager.h>
 
@@ -14,7 +16,7 @@
 
 namespace cloudsdf {
 
-using namespace detail;  // parallelPhase, serialPhase: src/detail/phase.h
+using namespace detail;  // parallelPhase, serialPhase, PointTree, WindingNumber
 
 namespace {
 
@@ -33,6 +35,21 @@ constexpr double kWallQuantile = 0.99;
 // A wall voxel changes sign only where the oriented planes explain at least
 // this share of its distance.
 constexpr double kPlaneShare = 0.5;
+// Step 4: a point is oriented by the side of its plane most of its views lie
+// on (votes weighted by the cosine: a grazing view's side is unreliable); it
+// is confident when at least kVoteViews see it and the net vote is at least
+// kVoteAgreement of the votes' total. A seen voxel within kWindingReach walls
+// of the surface whose nearest point has a confident point among its
+// kGateNeighbors nearest (that point: the voxel's gate point) is
+// inside where w exceeds kWindingInside (docs/parameters.md, "Sign"); w is
+// not asked where the voxel lies within 37 degrees of that point's outward
+// normal (kFrontCosine): plainly outside, and most of the seen voxels.
+constexpr int kVoteViews = 3;
+constexpr double kVoteAgreement = 0.5;
+constexpr int kGateNeighbors = 6;
+constexpr double kWindingReach = 2.0;
+constexpr double kWindingInside = 0.5;
+constexpr double kFrontCosine = 0.8;
 
 int offsetOf(int x, int y, int z) { return (x * kDim + y) * kDim + z; }  // LeafNode's layout
 
@@ -400,7 +417,110 @@ SolidSignStats makeClosedPartsSolid(FloatTree& tree, const openvdb::math::Transf
         });
     stats.wallVoxelsChanged = std::accumulate(changed.begin(), changed.end(), std::size_t(0));
 
-    // 4. What is still enclosed, above zero, is inside too: small bubbles in
+    // 4. Voxels under a closed part that HPR still calls seen: the winding
+    // number of the oriented surface points decides. A point is oriented
+    // when step 2 found it on a closed part, or when the views that see it
+    // agree on which side of its tangent plane they lie (a leaf is seen from
+    // both sides and stays out: it adds nothing to w and decides no voxel).
+    {
+        const VisibilityModel& vis = sdf.visibility();
+        std::vector<std::int32_t> toSurface(sdf.points().size(), -1);
+        const std::vector<int>& surfaceIndex = vis.surfaceIndices();
+        for (std::size_t j = 0; j < surfaceIndex.size(); ++j) toSurface[std::size_t(surfaceIndex[j])] = std::int32_t(j);
+        std::vector<double> votes(surface.size(), 0), weights(surface.size(), 0);
+        std::vector<int> views(surface.size(), 0);
+        for (int v = 0; v < vis.viewCount(); ++v) {
+            const Vec3& c = vis.viewpoints()[std::size_t(v)];
+            for (int i : vis.surfaceVisible(v)) {
+                const std::size_t j = std::size_t(toSurface[std::size_t(i)]);
+                ++views[j];
+                const Vec3 toView = (c - surface[j]).normalized();
+                const double cosine = normals[j].dot(toView);
+                votes[j] += cosine;
+                weights[j] += std::abs(cosine);
+            }
+        }
+        std::vector<Vec3> oriented(surface.size(), Vec3::Zero());
+        std::vector<double> area(surface.size(), 0.0);
+        std::vector<char> confident(surface.size(), 0);
+        for (std::size_t j = 0; j < surface.size(); ++j) {
+            if (closed[j]) {
+                oriented[j] = outward[j];
+                confident[j] = 1;
+            } else if (normals[j].squaredNorm() > 0 && views[j] >= kVoteViews &&
+                       votes[j] != 0) {
+                oriented[j] = votes[j] > 0 ? normals[j] : Vec3(-normals[j]);
+                confident[j] = std::abs(votes[j]) >= kVoteAgreement * weights[j];
+            } else continue;
+            area[j] = spacing[j] * spacing[j];
+            ++stats.orientedPoints;
+        }
+        const WindingNumber winding(surface, oriented, area);
+        // per surface point: the first confident point among it and its
+        // nearest neighbours (-1: none), the gate of the voxels it is
+        // nearest to; and a tree of the gated points, to skip whole leaves
+        // (a leaf blade far from any closed part)
+        std::vector<std::int32_t> gate(surface.size(), -1);
+        parallelPhase(interrupter, "Closed parts: gate", surface.size(), 256, [&](std::size_t b, std::size_t e) {
+            std::uint32_t idx[32];
+            double d2[32];
+            for (std::size_t j = b; j < e; ++j) {
+                const std::size_t found = plane.nearest(surface[j], std::size_t(kGateNeighbors), idx, d2);
+                for (std::size_t i = 0; i < found; ++i)
+                    if (confident[idx[i]]) {
+                        gate[j] = std::int32_t(idx[i]);
+                        break;
+                    }
+            }
+        });
+        PointCloud gated;
+        for (std::size_t j = 0; j < surface.size(); ++j)
+            if (gate[j] >= 0) gated.push_back(surface[j]);
+        const double reach = kWindingReach * wall;
+        const double halfDiagonal = 0.5 * std::sqrt(3.0) * kDim * voxel;
+        std::vector<std::size_t> flippedByWinding(leaves.size(), 0);
+        if (!gated.empty()) {
+            const PointTree gatedTree(std::move(gated));
+            parallelPhase(interrupter, "Closed parts: winding number", leaves.size(), 8,
+                          [&](std::size_t b, std::size_t e) {
+                for (std::size_t n = b; n < e; ++n) {
+                    Leaf& leaf = *leaves[n];
+                    // a voxel's nearest point lies within reach + slack of it
+                    // (dist >= eq. (3) - slack); if no gated point is that
+                    // near any voxel of the leaf, none passes the gate
+                    const openvdb::Vec3d lc = xform.indexToWorld(leaf.origin().asVec3d() + openvdb::Vec3d(3.5));
+                    double dc2 = 0;
+                    gatedTree.nearest(Vec3(lc.x(), lc.y(), lc.z()), dc2);
+                    if (std::sqrt(dc2) > halfDiagonal + reach + sdf.distanceSlack()) continue;
+                    for (auto it = leaf.beginValueOn(); it; ++it) {
+                        const double d = double(*it) + eps;
+                        if (!(d > 0) || !(d < reach)) continue;
+                        const openvdb::Vec3d w = xform.indexToWorld(it.getCoord());
+                        const Vec3 x(w.x(), w.y(), w.z());
+                        std::uint32_t i0 = 0;
+                        double d0 = 0;
+                        if (plane.nearest(x, 1, &i0, &d0) == 0) continue;
+                        const std::int32_t c = gate[i0];
+                        if (c < 0) continue;  // a leaf, or no closed part near
+                        // plainly in front of that point's plane: outside (most seen voxels; w is not asked)
+                        const Vec3 r = x - surface[std::size_t(c)];
+                        if (oriented[std::size_t(c)].dot(r) > kFrontCosine * r.norm()) continue;
+                        if (!(winding(x) > kWindingInside)) continue;
+                        const float g = float(-d - eps);
+                        if (g > -fBand) it.setValue(g);
+                        else {
+                            it.setValue(-fBand);
+                            it.setValueOff();
+                        }
+                        ++flippedByWinding[n];
+                    }
+                }
+            });
+        }
+        stats.windingVoxelsChanged = std::accumulate(flippedByWinding.begin(), flippedByWinding.end(), std::size_t(0));
+    }
+
+    // 5. What is still enclosed, above zero, is inside too: small bubbles in
     // the wall where a gap between points leaves dist(x) > eps.
     Regions positive(leaves, lattice, emptyCount, 0.0f, interrupter);
     stats.enclosedVoxels += positive.fill(eps, fBand, 0.0f, interrupter);

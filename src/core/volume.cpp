@@ -214,6 +214,7 @@ VolumeInfo describe(const CloudSdf& sdf, const VolumeSettings& settings, double 
     info.signWall = solid.wall;
     info.signEnclosedVoxels = solid.enclosedVoxels;
     info.signWallVoxelsChanged = solid.wallVoxelsChanged;
+    info.signWindingVoxelsChanged = solid.windingVoxelsChanged;
     info.hprRadiusSign = sdf.visibility().signRadius();
     info.hprRadiusSurface = sdf.visibility().surfaceRadius();
     info.pointsIn = sdf.counts().pointsIn;
@@ -411,6 +412,7 @@ void forEachStored(Info& i, Visit&& visit) {
     visit("sign_wall", i.signWall, Key::Optional);
     visit("sign_enclosed_voxels", i.signEnclosedVoxels, Key::Optional);
     visit("sign_wall_voxels_changed", i.signWallVoxelsChanged, Key::Optional);
+    visit("sign_winding_voxels_changed", i.signWindingVoxelsChanged, Key::Optional);
     visit("views", s.sdf.visibility.views, Key::Required);
     visit("view_radius", s.sdf.visibility.viewRadius, Key::Required);
     visit("gamma_sign", s.sdf.visibility.gammaSign, Key::Required);

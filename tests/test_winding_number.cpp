@@ -1,0 +1,92 @@
+// The oriented cloud's winding number (src/detail/winding_number.h): about 1
+// inside a closed random sample, 0 outside, below 1/2 beside an open disk,
+// and its Barnes-Hut sum close to the exact sum over every point.
+#include "detail/winding_number.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+using namespace cloudsdf;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+struct Oriented {
+    PointCloud points;
+    std::vector<Vec3> normals;
+    std::vector<double> areas;
+};
+
+Oriented randomSphere(int n, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g;
+    Oriented o;
+    while (int(o.points.size()) < n) {
+        Vec3 v(g(rng), g(rng), g(rng));
+        if (!(v.norm() > 1e-9)) continue;
+        v.normalize();
+        o.points.push_back(v);
+        o.normals.push_back(v);
+        o.areas.push_back(4 * kPi / n);
+    }
+    return o;
+}
+
+double exactSum(const Oriented& o, const Vec3& q) {
+    double w = 0;
+    for (std::size_t i = 0; i < o.points.size(); ++i) {
+        const Vec3 e = o.points[i] - q;
+        w += o.areas[i] * o.normals[i].dot(e) / std::pow(e.norm(), 3);
+    }
+    return w / (4 * kPi);
+}
+
+}  // namespace
+
+TEST(WindingNumber, IsOneInsideARandomSphereAndZeroOutside) {
+    const Oriented o = randomSphere(5000, 3);
+    const detail::WindingNumber w(o.points, o.normals, o.areas);
+    std::mt19937_64 rng(4);
+    std::normal_distribution<double> g;
+    int wrong = 0;
+    for (int i = 0; i < 2000; ++i) {
+        const Vec3 dir = Vec3(g(rng), g(rng), g(rng)).normalized();
+        const double r = i % 2 ? 0.8 : 1.2;  // 0.2 from the surface, four spacings
+        const double value = w(r * dir);
+        wrong += r < 1 ? !(std::abs(value - 1) < 0.1) : !(std::abs(value) < 0.1);
+        // first order at beta 2: within 0.05 of the exact sum (0.03 seen)
+        if (i < 50) EXPECT_NEAR(value, exactSum(o, r * dir), 0.05);
+    }
+    EXPECT_EQ(wrong, 0);
+}
+
+TEST(WindingNumber, AnOpenDiskStaysBelowOneHalf) {
+    // a disk seen from one side only, every normal up: |w| < 1/2 beside it
+    std::mt19937_64 rng(6);
+    std::uniform_real_distribution<double> u(0, 1);
+    Oriented o;
+    const int n = 4000;
+    while (int(o.points.size()) < n) {
+        const double rho = std::sqrt(u(rng)), phi = 2 * kPi * u(rng);
+        o.points.emplace_back(rho * std::cos(phi), rho * std::sin(phi), 0.0);
+        o.normals.emplace_back(0, 0, 1);
+        o.areas.push_back(kPi / n);
+    }
+    const detail::WindingNumber w(o.points, o.normals, o.areas);
+    for (double z : {-0.3, -0.1, 0.1, 0.3}) {
+        const double value = w(Vec3(0.2, 0.1, z));
+        EXPECT_LT(std::abs(value), 0.5) << z;
+        EXPECT_GT(std::abs(value), 0.3) << z;      // the disk is there
+        EXPECT_EQ(value > 0, z < 0) << z;          // behind the normals: positive
+    }
+}
+
+TEST(WindingNumber, PointsWithoutAreaCountForNothing) {
+    Oriented o = randomSphere(2000, 8);
+    std::fill(o.areas.begin(), o.areas.end(), 0.0);
+    const detail::WindingNumber w(o.points, o.normals, o.areas);
+    EXPECT_EQ(w(Vec3::Zero()), 0.0);
+}
