@@ -47,7 +47,6 @@ struct SolidSignStats {
     std::size_t enclosedVoxels = 0;    ///< voxels of f > 0 found enclosed and made inside
     std::size_t wallVoxelsChanged = 0; ///< voxels under the surface whose sign the normals changed
     std::size_t closedPoints = 0;      ///< surface points found on a closed part
-    std::size_t orientedPoints = 0;    ///< surface points the winding number counts
     std::size_t windingVoxelsChanged = 0; ///< seen voxels the winding number made inside
     double wall = 0;                   ///< the wall half-thickness used, normalized units
 };

@@ -53,6 +53,16 @@ constexpr double kFrontCosine = 0.8;
 
 int offsetOf(int x, int y, int z) { return (x * kDim + y) * kDim + z; }  // LeafNode's layout
 
+// A re-signed value g: kept, active, inside the band; beyond it clamped to
+// +-band and switched off, as buildVolume leaves such voxels.
+void storeInBand(Leaf::ValueOnIter& it, float g, float band) {
+    if (std::abs(g) < band) it.setValue(g);
+    else {
+        it.setValue(g > 0 ? band : -band);
+        it.setValueOff();
+    }
+}
+
 // The open voxels of one leaf (f above the wall) in 6-connected components.
 struct LeafLabels {
     std::uint32_t count = 0;           // components in this leaf
@@ -405,12 +415,7 @@ SolidSignStats makeClosedPartsSolid(FloatTree& tree, const openvdb::math::Transf
                     if (!(s * s0 > 0) || !(std::abs(s) >= kPlaneShare * d)) continue;
                     const int sign = s > 0 ? 1 : -1;
                     if (sign == (double(f) > -eps ? 1 : -1)) continue;
-                    const float g = float(sign * d - eps);
-                    if (std::abs(g) < fBand) it.setValue(g);
-                    else {
-                        it.setValue(g > 0 ? fBand : -fBand);
-                        it.setValueOff();
-                    }
+                    storeInBand(it, float(sign * d - eps), fBand);
                     ++changed[n];
                 }
             }
@@ -453,7 +458,6 @@ SolidSignStats makeClosedPartsSolid(FloatTree& tree, const openvdb::math::Transf
                 confident[j] = std::abs(votes[j]) >= kVoteAgreement * weights[j];
             } else continue;
             area[j] = spacing[j] * spacing[j];
-            ++stats.orientedPoints;
         }
         const WindingNumber winding(surface, oriented, area);
         // per surface point: the first confident point among it and its
@@ -506,12 +510,7 @@ SolidSignStats makeClosedPartsSolid(FloatTree& tree, const openvdb::math::Transf
                         const Vec3 r = x - surface[std::size_t(c)];
                         if (oriented[std::size_t(c)].dot(r) > kFrontCosine * r.norm()) continue;
                         if (!(winding(x) > kWindingInside)) continue;
-                        const float g = float(-d - eps);
-                        if (g > -fBand) it.setValue(g);
-                        else {
-                            it.setValue(-fBand);
-                            it.setValueOff();
-                        }
+                        storeInBand(it, float(-d - eps), fBand);
                         ++flippedByWinding[n];
                     }
                 }

@@ -43,7 +43,7 @@ private:
         Vec3 centre = Vec3::Zero();  // area-weighted
         Vec3 dipole = Vec3::Zero();  // sum a_i n_i
         double radius2 = 0;          // squared radius around centre
-        std::uint32_t begin = 0, end = 0;  // the node's points in order_
+        std::uint32_t begin = 0, end = 0;  // the node's points: [begin, end) of point_
         std::uint32_t left = 0;      // children left, left + 1; 0 for a leaf
     };
     void build(std::uint32_t n, std::uint32_t begin, std::uint32_t end);
