@@ -8,11 +8,13 @@
 #include <cloudsdf/mesh.h>
 #include <cloudsdf/mesh_sdf.h>
 #include <cloudsdf/sample.h>
+#include <cloudsdf/solid_sign.h>
 #include <cloudsdf/volume.h>
 
 #include <openvdb/tools/Interpolation.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <set>
 
@@ -237,4 +239,21 @@ TEST(SolidSign, OlderVolumesReadAsHpr) {
     SdfVolume v = convert(randomSphere(2000, 0.0, 1), SignMode::Solid, 32);
     v.grid->removeMeta("sign");
     EXPECT_EQ(readInfo(*v.grid).settings.sdf.sign, SignMode::Hpr);
+}
+
+TEST(SolidSign, BandNearestFindsEachRecordedVoxelsPoint) {
+    // The distance pass records a leaf's voxels in offset order; at() must
+    // find each one's point by its rank among the recorded bits, across the
+    // mask's 64-bit words, and nothing for a voxel not recorded.
+    BandNearest::Leaf leaf;
+    const int offsets[] = {0, 5, 63, 64, 65, 200, 448, 511};
+    std::uint32_t next = 100;
+    for (int o : offsets) {
+        leaf.recorded.setOn(openvdb::Index(o));
+        leaf.nearest.push_back(next++);
+    }
+    next = 100;
+    for (int o : offsets) EXPECT_EQ(leaf.at(o), next++) << "offset " << o;
+    for (int o : {1, 62, 66, 199, 201, 510})
+        EXPECT_EQ(leaf.at(o), std::numeric_limits<std::uint32_t>::max()) << "offset " << o;
 }

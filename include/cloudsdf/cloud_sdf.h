@@ -43,8 +43,11 @@ public:
     double distance(const Vec3& x) const { return distance_(x); }
     /// The same, with `nearest` as in PlaneDistance: on entry a bound on the
     /// distance to the nearest surface point (<= 0: none), on return that
-    /// distance. Coherent queries (neighbouring voxels) run faster with it.
-    double distance(const Vec3& x, double& nearest) const { return distance_(x, nearest); }
+    /// distance; `nearestIndex`, when given, receives that point's index into
+    /// surfacePoints(). Coherent queries (neighbouring voxels) run faster with it.
+    double distance(const Vec3& x, double& nearest, std::uint32_t* nearestIndex = nullptr) const {
+        return distance_(x, nearest, nearestIndex);
+    }
     /// eq. (3) exactly, whatever the mode
     double pointDistance(const Vec3& x) const { return distance_.pointDistance(x); }
     /// distance(x) >= pointDistance(x) - distanceSlack() everywhere: lets

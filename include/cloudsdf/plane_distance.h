@@ -54,11 +54,12 @@ public:
     double operator()(const Vec3& x) const;
     /// The same, faster for coherent queries. `nearest`, on entry: an upper
     /// bound on the distance from x to its nearest point (<= 0: none), which
-    /// prunes the search (the last answer plus the step taken is one, by the
-    /// triangle inequality); on return: that distance, eq. (3).
-    double operator()(const Vec3& x, double& nearest) const;
-    /// eq. (3): distance to the nearest point. `bound` as `nearest` above.
-    double pointDistance(const Vec3& x, double bound = 0) const;
+    /// prunes the search (the distance from x to the last query's nearest
+    /// point is one, and a tight one); on return: that distance, eq. (3).
+    /// `nearestIndex`, when given, receives that point's index.
+    double operator()(const Vec3& x, double& nearest, std::uint32_t* nearestIndex = nullptr) const;
+    /// eq. (3): distance to the nearest point. `bound` and `nearestIndex` as above.
+    double pointDistance(const Vec3& x, double bound = 0, std::uint32_t* nearestIndex = nullptr) const;
     /// The k (1 .. 32) nearest points to x, nearest first: their indices into
     /// points() and squared distances. Returns how many were found.
     std::size_t nearest(const Vec3& x, std::size_t k, std::uint32_t* index, double* squaredDistance) const;
@@ -91,10 +92,10 @@ public:
     double operator()(const Vec3& x) const {
         return mode_ == DistanceMode::Plane ? (*plane_)(x) : plane_->pointDistance(x);
     }
-    /// `nearest` in/out as in PlaneDistance::operator()(x, nearest).
-    double operator()(const Vec3& x, double& nearest) const {
-        if (mode_ == DistanceMode::Plane) return (*plane_)(x, nearest);
-        return nearest = plane_->pointDistance(x, nearest);
+    /// `nearest` in/out as in PlaneDistance::operator()(x, nearest, nearestIndex).
+    double operator()(const Vec3& x, double& nearest, std::uint32_t* nearestIndex = nullptr) const {
+        if (mode_ == DistanceMode::Plane) return (*plane_)(x, nearest, nearestIndex);
+        return nearest = plane_->pointDistance(x, nearest, nearestIndex);
     }
     /// eq. (3) whatever the mode: 1-Lipschitz, for conservative culling
     /// (dist(x) >= pointDistance(x) - cover * h, and equal beyond blendEnd * h).

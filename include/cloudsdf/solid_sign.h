@@ -39,6 +39,7 @@
 #include <openvdb/util/NullInterrupter.h>
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 namespace cloudsdf {
@@ -51,9 +52,32 @@ struct SolidSignStats {
     double wall = 0;                   ///< the wall half-thickness used, normalized units
 };
 
-/// The wall half-thickness: max(eps, 2 voxels, the surface points' 90th
+/// The wall half-thickness: max(eps, 2 voxels, the surface points' 99th
 /// percentile spacing), normalized units.
 double solidWall(double eps, double voxel, const std::vector<double>& spacing);
+
+/// Below this dist(x) the solid sign asks a voxel for its nearest surface
+/// point (correction 3's reach, two walls, and a voxel of margin),
+/// normalized units.
+double solidNearestReach(double eps, double voxel, const std::vector<double>& spacing);
+
+/// The nearest surface point of the band's voxels with dist < within, as
+/// the distance pass found them: correction 3 asks it of every seen voxel
+/// near the surface, and searching again cost a third of the solid sign
+/// (docs/performance.md, Session 10).
+struct BandNearest {
+    /// One leaf's voxels: which are recorded, and their nearest points'
+    /// indices into CloudSdf::surfacePoints(), in offset order.
+    struct Leaf {
+        openvdb::Coord origin;
+        openvdb::util::NodeMask<3> recorded;
+        std::vector<std::uint32_t> nearest;
+        /// voxel `offset`'s nearest point, or UINT32_MAX where not recorded
+        std::uint32_t at(int offset) const;
+    };
+    double within = 0;         ///< normalized units
+    std::vector<Leaf> leaves;  ///< one per leaf of the band, in any order
+};
 
 /// Corrects the sign of a sampled band in place (see above).
 /// @param tree   the band as buildVolume samples it, before its empty leaves
@@ -62,9 +86,12 @@ double solidWall(double eps, double voxel, const std::vector<double>& spacing);
 /// @param xform  the grid's transform (voxel centres in normalized units)
 /// @param sdf    the cloud SDF the band was sampled from
 /// @param band   the band's half-width, normalized units
+/// @param nearest  the voxels' nearest points as the distance pass found
+///               them (at least to solidNearestReach), or null: searched
+///               again (the same answer)
 /// @throw Interrupted
 SolidSignStats makeClosedPartsSolid(openvdb::FloatTree& tree, const openvdb::math::Transform& xform,
-                                    const CloudSdf& sdf, double band,
+                                    const CloudSdf& sdf, double band, const BandNearest* nearest = nullptr,
                                     openvdb::util::NullInterrupter* interrupter = nullptr);
 
 }  // namespace cloudsdf

@@ -100,9 +100,10 @@ PlaneDistance::~PlaneDistance() = default;
 PlaneDistance::PlaneDistance(PlaneDistance&&) noexcept = default;
 PlaneDistance& PlaneDistance::operator=(PlaneDistance&&) noexcept = default;
 
-double PlaneDistance::pointDistance(const Vec3& x, double bound) const {
+double PlaneDistance::pointDistance(const Vec3& x, double bound, std::uint32_t* nearestIndex) const {
     double d2 = 0;
-    impl_->tree.nearest(x, d2, bound);
+    const std::uint32_t i = impl_->tree.nearest(x, d2, bound);
+    if (nearestIndex) *nearestIndex = i;
     return std::sqrt(d2);
 }
 
@@ -117,7 +118,7 @@ double PlaneDistance::operator()(const Vec3& x) const {
     return (*this)(x, nearest);
 }
 
-double PlaneDistance::operator()(const Vec3& x, double& nearest) const {
+double PlaneDistance::operator()(const Vec3& x, double& nearest, std::uint32_t* nearestIndex) const {
     const Impl& m = *impl_;
     const PlaneDistanceSettings& ps = m.settings;
     std::uint32_t idx[kMaxQuery];
@@ -126,6 +127,7 @@ double PlaneDistance::operator()(const Vec3& x, double& nearest) const {
     // the answer is eq. (3): one nearest neighbour decides that, at a
     // fraction of the cost of the full neighbourhood.
     idx[0] = m.tree.nearest(x, d2[0], nearest);
+    if (nearestIndex) *nearestIndex = idx[0];
     const double d0 = nearest = std::sqrt(d2[0]);
     const double h = m.spacing[idx[0]];
     if (!(h > 0)) return d0;

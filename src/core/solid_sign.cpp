@@ -1,13 +1,11 @@
 #include "cloudsdf/solid_sign.h"
 
+#include "detail/enclosed_regions.h"
 #include "detail/phase.h"
 #include "detail/point_tree.h"
 #include "detail/winding_number.h"
 
-#include <openvdb/tree/LeafManager.h>
-
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -16,16 +14,14 @@
 
 namespace cloudsdf {
 
-using namespace detail;  // parallelPhase, serialPhase, PointTree, WindingNumber
+using namespace detail;  // Lattice, Regions, parallelPhase, serialPhase, PointTree, WindingNumber
 
 namespace {
 
 using openvdb::Coord;
 using openvdb::FloatTree;
-using Leaf = FloatTree::LeafNodeType;
-constexpr int kDim = 8;                  // voxels along a leaf's edge
-constexpr int kVoxels = kDim * kDim * kDim;
-constexpr std::uint16_t kNone = 0xffff;  // a voxel in no component
+constexpr int kDim = kLeafDim;
+constexpr std::uint32_t kNoPoint = std::numeric_limits<std::uint32_t>::max();
 // The wall must close the gaps of a random sample: dist(x) on the surface
 // in its largest gaps came to 0.65-0.97 times the 99th percentile spacing
 // on random spheres (the 90th left holes in noisy ones; docs/parameters.md,
@@ -41,17 +37,18 @@ constexpr double kPlaneShare = 0.5;
 // kVoteAgreement of the votes' total. A seen voxel within kWindingReach walls
 // of the surface whose nearest point has a confident point among its
 // kGateNeighbors nearest (that point: the voxel's gate point) is
-// inside where w exceeds kWindingInside (docs/parameters.md, "Sign"); w is
-// not asked where the voxel lies within 37 degrees of that point's outward
-// normal (kFrontCosine): plainly outside, and most of the seen voxels.
+// inside where w exceeds kWindingInside (docs/parameters.md, "Sign": 0.45
+// and 0.4 put more voxels under convex creases inside, but w is near 1/2 on
+// the surface itself, and they moved the surface out by a tenth of a
+// spacing); w is not asked where the voxel lies within 37 degrees of that
+// point's outward normal (kFrontCosine): plainly outside, and most of the
+// seen voxels.
 constexpr int kVoteViews = 3;
 constexpr double kVoteAgreement = 0.5;
 constexpr int kGateNeighbors = 6;
 constexpr double kWindingReach = 2.0;
 constexpr double kWindingInside = 0.5;
 constexpr double kFrontCosine = 0.8;
-
-int offsetOf(int x, int y, int z) { return (x * kDim + y) * kDim + z; }  // LeafNode's layout
 
 // A re-signed value g: kept, active, inside the band; beyond it clamped to
 // +-band and switched off, as buildVolume leaves such voxels.
@@ -63,244 +60,136 @@ void storeInBand(Leaf::ValueOnIter& it, float g, float band) {
     }
 }
 
-// The open voxels of one leaf (f above the wall) in 6-connected components.
-struct LeafLabels {
-    std::uint32_t count = 0;           // components in this leaf
-    std::uint32_t first = 0;           // id of the first, global
-    std::vector<std::uint16_t> label;  // per voxel; empty: all open, one component
-    std::uint16_t at(int offset) const { return label.empty() ? std::uint16_t(0) : label[offset]; }
-};
-
-LeafLabels labelLeaf(const Leaf& leaf, float openAbove) {
-    LeafLabels out;
-    const float* v = leaf.buffer().data();
-    int open = 0;
-    for (int i = 0; i < kVoxels; ++i) open += v[i] > openAbove;
-    if (open == 0) return out;
-    out.count = 1;
-    if (open == kVoxels) return out;
-    out.label.assign(kVoxels, kNone);
-    std::uint16_t next = 0;
-    std::array<std::uint16_t, kVoxels> stack;
-    for (int seed = 0; seed < kVoxels; ++seed) {
-        if (!(v[seed] > openAbove) || out.label[seed] != kNone) continue;
-        int top = 0;
-        stack[top++] = std::uint16_t(seed);
-        out.label[seed] = next;
-        while (top > 0) {
-            const int i = stack[--top];
-            const int x = i >> 6, y = (i >> 3) & 7, z = i & 7;
-            const int nb[6][3] = {{x - 1, y, z}, {x + 1, y, z}, {x, y - 1, z},
-                                  {x, y + 1, z}, {x, y, z - 1}, {x, y, z + 1}};
-            for (const auto& c : nb) {
-                if (c[0] < 0 || c[0] >= kDim || c[1] < 0 || c[1] >= kDim || c[2] < 0 || c[2] >= kDim) continue;
-                const int j = offsetOf(c[0], c[1], c[2]);
-                if (v[j] > openAbove && out.label[j] == kNone) {
-                    out.label[j] = next;
-                    stack[top++] = std::uint16_t(j);
-                }
+// Step 4 of makeClosedPartsSolid: voxels under a closed part that HPR still
+// calls seen. A point is oriented when step 2 found it on a closed part
+// (`outward`, `closed`), or when the views that see it agree on which side
+// of its tangent plane they lie (a leaf is seen from both sides and stays
+// out: it adds nothing to w and decides no voxel); the winding number of
+// the oriented points decides the voxels near them. `recorded[n]`: leaf n's
+// nearest points from the distance pass, or null. Returns how many changed.
+std::size_t windVoxels(const std::vector<Leaf*>& leaves, const std::vector<const BandNearest::Leaf*>& recorded,
+                       const openvdb::math::Transform& xform, const CloudSdf& sdf,
+                       const std::vector<Vec3>& outward, const std::vector<char>& closed, double wall,
+                       float fBand, openvdb::util::NullInterrupter* interrupter) {
+    const double eps = sdf.settings().eps;
+    const double voxel = xform.voxelSize()[0];
+    const PlaneDistance& plane = sdf.surfaceDistance().plane();
+    const PointCloud& surface = plane.points();
+    const std::vector<Vec3>& normals = plane.normals();
+    const std::vector<double>& spacing = plane.spacing();
+    const VisibilityModel& vis = sdf.visibility();
+    std::vector<std::int32_t> toSurface(sdf.points().size(), -1);
+    const std::vector<int>& surfaceIndex = vis.surfaceIndices();
+    for (std::size_t j = 0; j < surfaceIndex.size(); ++j) toSurface[std::size_t(surfaceIndex[j])] = std::int32_t(j);
+    std::vector<double> votes(surface.size(), 0), weights(surface.size(), 0);
+    std::vector<int> views(surface.size(), 0);
+    // in parallel over runs of surface points, each point's votes summed in
+    // view order (the same sums whatever the threads); a view's visible
+    // points and P_s are both in increasing order, so a run of P_s is a run
+    // of each view's list
+    parallelPhase(interrupter, "Closed parts: votes", surface.size(), 1024, [&](std::size_t b, std::size_t e) {
+        for (int v = 0; v < vis.viewCount(); ++v) {
+            const Vec3& c = vis.viewpoints()[std::size_t(v)];
+            const std::vector<int>& seen = vis.surfaceVisible(v);
+            const auto first = std::lower_bound(seen.begin(), seen.end(), surfaceIndex[b]);
+            const auto last = std::lower_bound(first, seen.end(), surfaceIndex[e - 1] + 1);
+            for (auto i = first; i != last; ++i) {
+                const std::size_t j = std::size_t(toSurface[std::size_t(*i)]);
+                ++views[j];
+                const Vec3 toView = (c - surface[j]).normalized();
+                const double cosine = normals[j].dot(toView);
+                votes[j] += cosine;
+                weights[j] += std::abs(cosine);
             }
         }
-        ++next;
+    });
+    std::vector<Vec3> oriented(surface.size(), Vec3::Zero());
+    std::vector<double> area(surface.size(), 0.0);
+    std::vector<char> confident(surface.size(), 0);
+    for (std::size_t j = 0; j < surface.size(); ++j) {
+        if (closed[j]) {
+            oriented[j] = outward[j];
+            confident[j] = 1;
+        } else if (normals[j].squaredNorm() > 0 && views[j] >= kVoteViews && votes[j] != 0) {
+            oriented[j] = votes[j] > 0 ? normals[j] : Vec3(-normals[j]);
+            confident[j] = std::abs(votes[j]) >= kVoteAgreement * weights[j];
+        } else continue;
+        area[j] = spacing[j] * spacing[j];
     }
-    out.count = next;
-    return out;
+    const WindingNumber winding(surface, oriented, area);
+    // per surface point: the first confident point among it and its
+    // nearest neighbours (-1: none), the gate of the voxels it is nearest
+    // to; and a tree of the gated points, to skip whole leaves (a leaf blade
+    // far from any closed part)
+    std::vector<std::int32_t> gate(surface.size(), -1);
+    parallelPhase(interrupter, "Closed parts: gate", surface.size(), 256, [&](std::size_t b, std::size_t e) {
+        std::uint32_t idx[32];
+        double d2[32];
+        for (std::size_t j = b; j < e; ++j) {
+            const std::size_t found = plane.nearest(surface[j], std::size_t(kGateNeighbors), idx, d2);
+            for (std::size_t i = 0; i < found; ++i)
+                if (confident[idx[i]]) {
+                    gate[j] = std::int32_t(idx[i]);
+                    break;
+                }
+        }
+    });
+    PointCloud gated;
+    for (std::size_t j = 0; j < surface.size(); ++j)
+        if (gate[j] >= 0) gated.push_back(surface[j]);
+    if (gated.empty()) return 0;
+    const double reach = kWindingReach * wall;
+    const double halfDiagonal = 0.5 * std::sqrt(3.0) * kDim * voxel;
+    std::vector<std::size_t> changed(leaves.size(), 0);
+    const PointTree gatedTree(std::move(gated));
+    parallelPhase(interrupter, "Closed parts: winding number", leaves.size(), 8, [&](std::size_t b, std::size_t e) {
+        for (std::size_t n = b; n < e; ++n) {
+            Leaf& leaf = *leaves[n];
+            // a voxel's nearest point lies within reach + slack of it (dist
+            // >= eq. (3) - slack); if no gated point is that near any voxel
+            // of the leaf, none passes the gate
+            const openvdb::Vec3d lc = xform.indexToWorld(leaf.origin().asVec3d() + openvdb::Vec3d(3.5));
+            double dc2 = 0;
+            gatedTree.nearest(Vec3(lc.x(), lc.y(), lc.z()), dc2);
+            if (std::sqrt(dc2) > halfDiagonal + reach + sdf.distanceSlack()) continue;
+            for (auto it = leaf.beginValueOn(); it; ++it) {
+                const double d = double(*it) + eps;
+                if (!(d > 0) || !(d < reach)) continue;
+                const openvdb::Vec3d w = xform.indexToWorld(it.getCoord());
+                const Vec3 x(w.x(), w.y(), w.z());
+                std::uint32_t i0 = recorded[n] ? recorded[n]->at(int(it.pos())) : kNoPoint;
+                double d0 = 0;
+                if (i0 == kNoPoint && plane.nearest(x, 1, &i0, &d0) == 0) continue;
+                const std::int32_t c = gate[i0];
+                if (c < 0) continue;  // a leaf, or no closed part near
+                // plainly in front of that point's plane: outside (most seen voxels; w is not asked)
+                const Vec3 r = x - surface[std::size_t(c)];
+                if (oriented[std::size_t(c)].dot(r) > kFrontCosine * r.norm()) continue;
+                if (!(winding(x) > kWindingInside)) continue;
+                storeInBand(it, float(-d - eps), fBand);
+                ++changed[n];
+            }
+        }
+    });
+    return std::accumulate(changed.begin(), changed.end(), std::size_t(0));
 }
-
-// The leaves on a dense lattice of leaf positions, one empty cell of margin
-// on every side, and the 6-connected components of its empty cells.
-struct Lattice {
-    Coord lo;                  // leaf position (origin / 8) of cell (1, 1, 1)
-    int nx = 0, ny = 0, nz = 0;
-    std::vector<std::int32_t> leaf;   // leaf index, or -1 for an empty cell
-    std::vector<std::uint32_t> empty; // empty cells: their component
-
-    std::size_t cell(int i, int j, int k) const { return (std::size_t(i) * ny + j) * nz + k; }
-
-    Lattice(const std::vector<Leaf*>& leaves, std::uint32_t& emptyCount) {
-        Coord mn = leaves.front()->origin(), mx = mn;
-        for (const Leaf* l : leaves) {
-            mn.minComponent(l->origin());
-            mx.maxComponent(l->origin());
-        }
-        lo = Coord(mn.x() / kDim, mn.y() / kDim, mn.z() / kDim);  // origins are multiples of 8
-        nx = (mx.x() - mn.x()) / kDim + 3;
-        ny = (mx.y() - mn.y()) / kDim + 3;
-        nz = (mx.z() - mn.z()) / kDim + 3;
-        leaf.assign(std::size_t(nx) * ny * nz, -1);
-        for (std::size_t n = 0; n < leaves.size(); ++n) {
-            const Coord c = cellOf(leaves[n]->origin());
-            leaf[cell(c.x(), c.y(), c.z())] = std::int32_t(n);
-        }
-        // components of the empty cells, by a flood from each unlabelled one
-        empty.assign(leaf.size(), 0);
-        std::vector<char> seen(leaf.size(), 0);
-        std::vector<std::size_t> stack;
-        emptyCount = 0;
-        for (std::size_t s = 0; s < leaf.size(); ++s) {
-            if (leaf[s] >= 0 || seen[s]) continue;
-            seen[s] = 1;
-            stack.push_back(s);
-            while (!stack.empty()) {
-                const std::size_t c = stack.back();
-                stack.pop_back();
-                empty[c] = emptyCount;
-                const int i = int(c / (std::size_t(ny) * nz)), j = int(c / nz % ny), k = int(c % nz);
-                const int nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k},
-                                      {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
-                for (const auto& q : nb) {
-                    if (q[0] < 0 || q[0] >= nx || q[1] < 0 || q[1] >= ny || q[2] < 0 || q[2] >= nz) continue;
-                    const std::size_t d = cell(q[0], q[1], q[2]);
-                    if (leaf[d] < 0 && !seen[d]) {
-                        seen[d] = 1;
-                        stack.push_back(d);
-                    }
-                }
-            }
-            ++emptyCount;
-        }
-    }
-    // lattice cell of a leaf origin
-    Coord cellOf(const Coord& origin) const {
-        return Coord(origin.x() / kDim - lo.x() + 1, origin.y() / kDim - lo.y() + 1,
-                     origin.z() / kDim - lo.z() + 1);
-    }
-    // lattice cell holding voxel ijk, or false outside the lattice
-    bool cellOfVoxel(const Coord& ijk, Coord& c) const {
-        auto floorDiv = [](int a) { return a >= 0 ? a / kDim : -((-a + kDim - 1) / kDim); };
-        c = Coord(floorDiv(ijk.x()) - lo.x() + 1, floorDiv(ijk.y()) - lo.y() + 1, floorDiv(ijk.z()) - lo.z() + 1);
-        return c.x() >= 0 && c.x() < nx && c.y() >= 0 && c.y() < ny && c.z() >= 0 && c.z() < nz;
-    }
-};
-
-// Face voxels: for axis a and side (0: low, 1: high), the 64 offsets.
-std::array<int, 64> faceOffsets(int axis, int side) {
-    std::array<int, 64> out{};
-    const int w = side ? kDim - 1 : 0;
-    int n = 0;
-    for (int u = 0; u < kDim; ++u)
-        for (int v = 0; v < kDim; ++v) {
-            int c[3];
-            c[axis] = w;
-            c[(axis + 1) % 3] = u;
-            c[(axis + 2) % 3] = v;
-            out[n++] = offsetOf(c[0], c[1], c[2]);
-        }
-    return out;
-}
-
-
-// Components of the voxels above `openAbove` (6-connected, across leaf faces
-// and through the empty space between leaves), and which are enclosed: not
-// connected to the lattice's margin.
-class Regions {
-public:
-    Regions(const std::vector<Leaf*>& leaves, const Lattice& lattice, std::uint32_t emptyCount,
-            float openAbove, openvdb::util::NullInterrupter* interrupter)
-        : leaves_(leaves), lattice_(lattice), openAbove_(openAbove), labels_(leaves.size()) {
-        parallelPhase(interrupter, "Enclosed regions: labels", leaves.size(), 16, [&](std::size_t b, std::size_t e) {
-            for (std::size_t n = b; n < e; ++n) labels_[n] = labelLeaf(*leaves[n], openAbove);
-        });
-        std::uint32_t ids = emptyCount;
-        for (LeafLabels& l : labels_) {
-            l.first = ids;
-            ids += l.count;
-        }
-        parent_.resize(ids);
-        std::iota(parent_.begin(), parent_.end(), 0u);
-        serialPhase(interrupter, "Enclosed regions: union", [&] { joinAcrossFaces(); });
-        outside_ = parent_[lattice.empty[lattice.cell(0, 0, 0)]];
-    }
-    bool open(std::size_t leaf, int offset) const { return leaves_[leaf]->getValue(offset) > openAbove_; }
-    /// an open voxel's region is enclosed
-    bool enclosed(std::size_t leaf, int offset) const {
-        return parent_[labels_[leaf].first + labels_[leaf].at(offset)] != outside_;
-    }
-    bool emptyEnclosed(std::size_t cell) const { return parent_[lattice_.empty[cell]] != outside_; }
-
-    /// Enclosed open voxels are inside: f = -d - eps = -f - 2 eps, in the
-    /// regions whose largest f exceeds `deeper`. Returns how many.
-    std::size_t fill(double eps, float band, float deeper, openvdb::util::NullInterrupter* interrupter) {
-        // each region's largest value: per leaf, then per root in leaf order
-        std::vector<float> peak(parent_.size(), -std::numeric_limits<float>::infinity());
-        for (std::size_t n = 0; n < leaves_.size(); ++n) {
-            if (labels_[n].count == 0) continue;
-            const float* v = leaves_[n]->buffer().data();
-            for (int i = 0; i < kVoxels; ++i)
-                if (v[i] > openAbove_) {
-                    float& p = peak[parent_[labels_[n].first + labels_[n].at(i)]];
-                    p = std::max(p, v[i]);
-                }
-        }
-        std::vector<std::size_t> flipped(leaves_.size(), 0);
-        parallelPhase(interrupter, "Enclosed regions: fill", leaves_.size(), 16, [&](std::size_t b, std::size_t e) {
-            for (std::size_t n = b; n < e; ++n) {
-                if (labels_[n].count == 0) continue;
-                Leaf& leaf = *leaves_[n];
-                for (int i = 0; i < kVoxels; ++i) {
-                    if (!open(n, i) || !enclosed(n, i)) continue;
-                    if (!(peak[parent_[labels_[n].first + labels_[n].at(i)]] > deeper)) continue;
-                    const float g = -leaf.getValue(i) - float(2 * eps);
-                    if (g > -band) leaf.setValueOn(i, g);
-                    else leaf.setValueOff(i, -band);
-                    ++flipped[n];
-                }
-            }
-        });
-        return std::accumulate(flipped.begin(), flipped.end(), std::size_t(0));
-    }
-
-private:
-    std::uint32_t find(std::uint32_t a) {
-        while (parent_[a] != a) a = parent_[a] = parent_[parent_[a]];
-        return a;
-    }
-    // the smaller root wins: the representatives do not depend on the order
-    void join(std::uint32_t a, std::uint32_t b) {
-        a = find(a);
-        b = find(b);
-        if (a < b) parent_[b] = a;
-        else if (b < a) parent_[a] = b;
-    }
-    void joinAcrossFaces() {
-        std::array<std::array<int, 64>, 6> faces;
-        for (int a = 0; a < 3; ++a)
-            for (int side = 0; side < 2; ++side) faces[a * 2 + side] = faceOffsets(a, side);
-        for (std::size_t n = 0; n < leaves_.size(); ++n) {
-            const LeafLabels& L = labels_[n];
-            if (L.count == 0) continue;
-            const Coord c = lattice_.cellOf(leaves_[n]->origin());
-            for (int a = 0; a < 3; ++a)
-                for (int side = 0; side < 2; ++side) {
-                    Coord q = c;
-                    q[a] += side ? 1 : -1;
-                    const std::size_t qc = lattice_.cell(q.x(), q.y(), q.z());
-                    const std::array<int, 64>& mine = faces[a * 2 + side];
-                    const std::int32_t m = lattice_.leaf[qc];
-                    if (m < 0) {
-                        for (int f : mine)
-                            if (open(n, f)) join(L.first + L.at(f), lattice_.empty[qc]);
-                    } else if (side == 1 && labels_[m].count > 0) {
-                        const LeafLabels& M = labels_[m];
-                        const std::array<int, 64>& theirs = faces[a * 2];
-                        for (int f = 0; f < 64; ++f)
-                            if (open(n, mine[f]) && open(std::size_t(m), theirs[f]))
-                                join(L.first + L.at(mine[f]), M.first + M.at(theirs[f]));
-                    }
-                }
-        }
-        for (std::uint32_t i = 0; i < parent_.size(); ++i) find(i);  // flatten: read-only from here
-    }
-
-    const std::vector<Leaf*>& leaves_;
-    const Lattice& lattice_;
-    float openAbove_;
-    std::vector<LeafLabels> labels_;
-    std::vector<std::uint32_t> parent_;
-    std::uint32_t outside_ = 0;
-};
 
 }  // namespace
+
+std::uint32_t BandNearest::Leaf::at(int offset) const {
+    if (!recorded.isOn(openvdb::Index(offset))) return kNoPoint;
+    // the rank of `offset` among the recorded voxels: the set bits below it
+    using Word = openvdb::Index64;
+    const int word = offset >> 6;
+    std::size_t rank = 0;
+    for (int w = 0; w < word; ++w) rank += std::size_t(__builtin_popcountll(recorded.getWord<Word>(openvdb::Index(w))));
+    rank += std::size_t(__builtin_popcountll(recorded.getWord<Word>(openvdb::Index(word)) & ((Word(1) << (offset & 63)) - 1)));
+    return nearest[rank];
+}
+
+double solidNearestReach(double eps, double voxel, const std::vector<double>& spacing) {
+    return kWindingReach * solidWall(eps, voxel, spacing) + voxel;
+}
 
 double solidWall(double eps, double voxel, const std::vector<double>& spacing) {
     double h = 0;
@@ -314,7 +203,7 @@ double solidWall(double eps, double voxel, const std::vector<double>& spacing) {
 }
 
 SolidSignStats makeClosedPartsSolid(FloatTree& tree, const openvdb::math::Transform& xform,
-                                    const CloudSdf& sdf, double band,
+                                    const CloudSdf& sdf, double band, const BandNearest* nearest,
                                     openvdb::util::NullInterrupter* interrupter) {
     SolidSignStats stats;
     const double eps = sdf.settings().eps;
@@ -328,6 +217,18 @@ SolidSignStats makeClosedPartsSolid(FloatTree& tree, const openvdb::math::Transf
     if (leaves.empty()) return stats;
     // a fixed order (the tree's own is fixed too; sorting makes it explicit)
     std::sort(leaves.begin(), leaves.end(), [](const Leaf* a, const Leaf* b) { return a->origin() < b->origin(); });
+    // the distance pass's nearest points, leaf by leaf (null where none)
+    std::vector<const BandNearest::Leaf*> recorded(leaves.size(), nullptr);
+    if (nearest && nearest->within >= kWindingReach * wall) {
+        std::vector<const BandNearest::Leaf*> byOrigin;
+        for (const BandNearest::Leaf& l : nearest->leaves) byOrigin.push_back(&l);
+        std::sort(byOrigin.begin(), byOrigin.end(),
+                  [](const BandNearest::Leaf* a, const BandNearest::Leaf* b) { return a->origin < b->origin; });
+        for (std::size_t n = 0, m = 0; n < leaves.size(); ++n) {
+            while (m < byOrigin.size() && byOrigin[m]->origin < leaves[n]->origin()) ++m;
+            if (m < byOrigin.size() && byOrigin[m]->origin == leaves[n]->origin()) recorded[n] = byOrigin[m];
+        }
+    }
     std::uint32_t emptyCount = 0;
     const Lattice lattice = serialPhase(interrupter, "Enclosed regions: lattice",
                                         [&] { return Lattice(leaves, emptyCount); });
@@ -423,101 +324,9 @@ SolidSignStats makeClosedPartsSolid(FloatTree& tree, const openvdb::math::Transf
     stats.wallVoxelsChanged = std::accumulate(changed.begin(), changed.end(), std::size_t(0));
 
     // 4. Voxels under a closed part that HPR still calls seen: the winding
-    // number of the oriented surface points decides. A point is oriented
-    // when step 2 found it on a closed part, or when the views that see it
-    // agree on which side of its tangent plane they lie (a leaf is seen from
-    // both sides and stays out: it adds nothing to w and decides no voxel).
-    {
-        const VisibilityModel& vis = sdf.visibility();
-        std::vector<std::int32_t> toSurface(sdf.points().size(), -1);
-        const std::vector<int>& surfaceIndex = vis.surfaceIndices();
-        for (std::size_t j = 0; j < surfaceIndex.size(); ++j) toSurface[std::size_t(surfaceIndex[j])] = std::int32_t(j);
-        std::vector<double> votes(surface.size(), 0), weights(surface.size(), 0);
-        std::vector<int> views(surface.size(), 0);
-        for (int v = 0; v < vis.viewCount(); ++v) {
-            const Vec3& c = vis.viewpoints()[std::size_t(v)];
-            for (int i : vis.surfaceVisible(v)) {
-                const std::size_t j = std::size_t(toSurface[std::size_t(i)]);
-                ++views[j];
-                const Vec3 toView = (c - surface[j]).normalized();
-                const double cosine = normals[j].dot(toView);
-                votes[j] += cosine;
-                weights[j] += std::abs(cosine);
-            }
-        }
-        std::vector<Vec3> oriented(surface.size(), Vec3::Zero());
-        std::vector<double> area(surface.size(), 0.0);
-        std::vector<char> confident(surface.size(), 0);
-        for (std::size_t j = 0; j < surface.size(); ++j) {
-            if (closed[j]) {
-                oriented[j] = outward[j];
-                confident[j] = 1;
-            } else if (normals[j].squaredNorm() > 0 && views[j] >= kVoteViews &&
-                       votes[j] != 0) {
-                oriented[j] = votes[j] > 0 ? normals[j] : Vec3(-normals[j]);
-                confident[j] = std::abs(votes[j]) >= kVoteAgreement * weights[j];
-            } else continue;
-            area[j] = spacing[j] * spacing[j];
-        }
-        const WindingNumber winding(surface, oriented, area);
-        // per surface point: the first confident point among it and its
-        // nearest neighbours (-1: none), the gate of the voxels it is
-        // nearest to; and a tree of the gated points, to skip whole leaves
-        // (a leaf blade far from any closed part)
-        std::vector<std::int32_t> gate(surface.size(), -1);
-        parallelPhase(interrupter, "Closed parts: gate", surface.size(), 256, [&](std::size_t b, std::size_t e) {
-            std::uint32_t idx[32];
-            double d2[32];
-            for (std::size_t j = b; j < e; ++j) {
-                const std::size_t found = plane.nearest(surface[j], std::size_t(kGateNeighbors), idx, d2);
-                for (std::size_t i = 0; i < found; ++i)
-                    if (confident[idx[i]]) {
-                        gate[j] = std::int32_t(idx[i]);
-                        break;
-                    }
-            }
-        });
-        PointCloud gated;
-        for (std::size_t j = 0; j < surface.size(); ++j)
-            if (gate[j] >= 0) gated.push_back(surface[j]);
-        const double reach = kWindingReach * wall;
-        const double halfDiagonal = 0.5 * std::sqrt(3.0) * kDim * voxel;
-        std::vector<std::size_t> flippedByWinding(leaves.size(), 0);
-        if (!gated.empty()) {
-            const PointTree gatedTree(std::move(gated));
-            parallelPhase(interrupter, "Closed parts: winding number", leaves.size(), 8,
-                          [&](std::size_t b, std::size_t e) {
-                for (std::size_t n = b; n < e; ++n) {
-                    Leaf& leaf = *leaves[n];
-                    // a voxel's nearest point lies within reach + slack of it
-                    // (dist >= eq. (3) - slack); if no gated point is that
-                    // near any voxel of the leaf, none passes the gate
-                    const openvdb::Vec3d lc = xform.indexToWorld(leaf.origin().asVec3d() + openvdb::Vec3d(3.5));
-                    double dc2 = 0;
-                    gatedTree.nearest(Vec3(lc.x(), lc.y(), lc.z()), dc2);
-                    if (std::sqrt(dc2) > halfDiagonal + reach + sdf.distanceSlack()) continue;
-                    for (auto it = leaf.beginValueOn(); it; ++it) {
-                        const double d = double(*it) + eps;
-                        if (!(d > 0) || !(d < reach)) continue;
-                        const openvdb::Vec3d w = xform.indexToWorld(it.getCoord());
-                        const Vec3 x(w.x(), w.y(), w.z());
-                        std::uint32_t i0 = 0;
-                        double d0 = 0;
-                        if (plane.nearest(x, 1, &i0, &d0) == 0) continue;
-                        const std::int32_t c = gate[i0];
-                        if (c < 0) continue;  // a leaf, or no closed part near
-                        // plainly in front of that point's plane: outside (most seen voxels; w is not asked)
-                        const Vec3 r = x - surface[std::size_t(c)];
-                        if (oriented[std::size_t(c)].dot(r) > kFrontCosine * r.norm()) continue;
-                        if (!(winding(x) > kWindingInside)) continue;
-                        storeInBand(it, float(-d - eps), fBand);
-                        ++flippedByWinding[n];
-                    }
-                }
-            });
-        }
-        stats.windingVoxelsChanged = std::accumulate(flippedByWinding.begin(), flippedByWinding.end(), std::size_t(0));
-    }
+    // number of the oriented surface points decides.
+    stats.windingVoxelsChanged =
+        windVoxels(leaves, recorded, xform, sdf, outward, closed, wall, fBand, interrupter);
 
     // 5. What is still enclosed, above zero, is inside too: small bubbles in
     // the wall where a gap between points leaves dist(x) > eps.

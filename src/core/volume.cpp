@@ -22,6 +22,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <optional>
 #include <sstream>
 
@@ -74,6 +75,7 @@ struct BandShape {
     double voxel = 0, eps = 0;
     double band = 0;   ///< |f| < band is active
     double reach = 0;  ///< band + eps: dist beyond it leaves a voxel inactive
+    double recordNearest = 0;  ///< dist below it: the voxel's nearest point is kept (BandNearest)
 };
 
 /// What a leaf's voxels hold while the views are swept. Where dist < reach
@@ -85,6 +87,7 @@ struct PendingSign {
     openvdb::util::NodeMask<3> unseen;          ///< needed, and no view has seen it yet
     openvdb::util::NodeMask<3> activeIfHidden;  ///< |-dist - eps| < band
     std::vector<float> hiddenValue;             ///< per needed voxel, in offset order
+    BandNearest::Leaf nearest;                  ///< dist < recordNearest: the nearest point
 };
 
 /// f as the voxel keeps it: the value where |f| < band (active), +-band
@@ -98,6 +101,7 @@ bool bandValue(double f, double band, float& value) {
 /// dist(x) at every voxel of one leaf, and both values eq. (1) can give it.
 void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const openvdb::math::Transform& transform,
                   const BandShape& shape, PendingSign& pending) {
+    pending.nearest.origin = leaf.origin();
     const double reach = shape.reach;
     const float fBand = float(shape.band);
     const double leafHalfDiagonal = 3.5 * std::sqrt(3.0) * shape.voxel;
@@ -105,23 +109,33 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
     const Vec3 centre(c.x(), c.y(), c.z());
     const double centreNearest = sdf.pointDistance(centre);
     if (centreNearest - leafHalfDiagonal - sdf.distanceSlack() > reach) return;
-    // Bounds on the distance to the nearest surface point, carried from
-    // voxel to voxel by the triangle inequality: voxels that are surely
-    // beyond reach are skipped, the rest search within the upper bound.
+    // A lower bound on the distance to the nearest surface point, carried
+    // from voxel to voxel by the triangle inequality: voxels that are surely
+    // beyond reach are skipped. The rest search within the distance to the
+    // last voxel's nearest point: neighbouring voxels mostly share it, so
+    // that bound is tight and the search opens fewer tree nodes than with
+    // the last distance plus the step (the triangle inequality's bound,
+    // looser by up to a voxel; docs/performance.md, Session 10).
+    const PointCloud& surface = sdf.surfacePoints();
     Vec3 last = centre;
-    double lo = centreNearest, hi = centreNearest;
+    double lo = centreNearest;
+    std::uint32_t lastNearest = std::numeric_limits<std::uint32_t>::max();
     for (auto v = leaf.beginValueAll(); v; ++v) {
         const openvdb::Vec3d w = transform.indexToWorld(v.getCoord());
         const Vec3 x(w.x(), w.y(), w.z());
-        const double step = (x - last).norm();
+        lo -= (x - last).norm();
         last = x;
-        lo -= step;
-        hi += step;
         double d = reach;
         if (lo - sdf.distanceSlack() < reach) {
-            double nearest = hi;
-            d = sdf.distance(x, nearest);
-            lo = hi = nearest;
+            double nearest = lastNearest == std::numeric_limits<std::uint32_t>::max()
+                                 ? centreNearest + (x - centre).norm()
+                                 : (x - surface[lastNearest]).norm();
+            d = sdf.distance(x, nearest, &lastNearest);
+            lo = nearest;
+            if (d < shape.recordNearest) {
+                pending.nearest.recorded.setOn(v.pos());
+                pending.nearest.nearest.push_back(lastNearest);
+            }
         }
         if (d >= reach) {  // |f| >= band whatever the sign
             v.setValue(fBand);
@@ -237,6 +251,8 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
         throw ValueError("band must be at least one voxel (" + std::to_string(shape.voxel) + ")");
     // A voxel can be active only if dist(x) - eps < band, i.e. dist < reach.
     shape.reach = shape.band + shape.eps;
+    if (sdf.settings().sign == SignMode::Solid)
+        shape.recordNearest = solidNearestReach(shape.eps, shape.voxel, sdf.surfaceDistance().plane().spacing());
     const PointCloud& surface = sdf.surfacePoints();
     if (maxNorm(surface) + shape.reach + shape.voxel > sdf.queryRadius())
         throw ValueError("band " + std::to_string(shape.band) +
@@ -261,10 +277,15 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
         for (std::size_t l = begin; l != end; ++l) distanceLeaf(leaves.leaf(l), sdf, *transform, shape, pending[l]);
     });
     signBySweep(leaves, pending, sdf.visibility(), *transform, interrupter);
+    BandNearest nearest;
+    nearest.within = shape.recordNearest;
+    nearest.leaves.reserve(pending.size());
+    for (PendingSign& p : pending) nearest.leaves.push_back(std::move(p.nearest));
     pending = {};
     SolidSignStats solid;
     if (sdf.settings().sign == SignMode::Solid)
-        solid = makeClosedPartsSolid(tree, *transform, sdf, shape.band, interrupter);
+        solid = makeClosedPartsSolid(tree, *transform, sdf, shape.band, &nearest, interrupter);
+    nearest = {};
 
     dropEmptyLeaves(tree, float(shape.band));
     if (tree.activeVoxelCount() == 0) throw InputError("the volume has no voxels near the surface");

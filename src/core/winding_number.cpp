@@ -22,12 +22,24 @@ WindingNumber::WindingNumber(const PointCloud& points, const std::vector<Vec3>& 
     if (point_.empty()) return;
     nodes_.reserve(2 * point_.size() / kLeafSize + 2);
     nodes_.resize(1);
+    order_.resize(point_.size());
+    std::iota(order_.begin(), order_.end(), 0u);
     build(0, 0, std::uint32_t(point_.size()));
+    // the points in tree order, gathered once (the build moves indices only)
+    std::vector<Vec3> p(point_.size()), d(point_.size());
+    for (std::size_t i = 0; i < order_.size(); ++i) {
+        p[i] = point_[order_[i]];
+        d[i] = dipole_[order_[i]];
+    }
+    point_.swap(p);
+    dipole_.swap(d);
+    order_ = {};
 }
 
-// Fills node n for the points [begin, end), then splits them at the median
-// of the longest axis into two children (leaves of at most kLeafSize).
+// Fills node n for the points order_[begin, end), then splits them at the
+// median of the longest axis into two children (leaves of at most kLeafSize).
 void WindingNumber::build(std::uint32_t n, std::uint32_t begin, std::uint32_t end) {
+    auto point = [&](std::uint32_t i) -> const Vec3& { return point_[order_[i]]; };
     {
         Node& node = nodes_[n];
         node.begin = begin;
@@ -35,38 +47,34 @@ void WindingNumber::build(std::uint32_t n, std::uint32_t begin, std::uint32_t en
         double area = 0;
         Vec3 sum = Vec3::Zero();
         for (std::uint32_t i = begin; i < end; ++i) {
-            const double a = dipole_[i].norm();
-            sum += a * point_[i];
+            const Vec3& dipole = dipole_[order_[i]];
+            const double a = dipole.norm();
+            sum += a * point(i);
             area += a;
-            node.dipole += dipole_[i];
+            node.dipole += dipole;
         }
-        node.centre = area > 0 ? Vec3(sum / area) : point_[begin];
+        node.centre = area > 0 ? Vec3(sum / area) : point(begin);
         for (std::uint32_t i = begin; i < end; ++i)
-            node.radius2 = std::max(node.radius2, (point_[i] - node.centre).squaredNorm());
+            node.radius2 = std::max(node.radius2, (point(i) - node.centre).squaredNorm());
     }
     if (end - begin <= kLeafSize) return;
-    Vec3 lo = point_[begin], hi = lo;
+    Vec3 lo = point(begin), hi = lo;
     for (std::uint32_t i = begin; i < end; ++i) {
-        lo = lo.cwiseMin(point_[i]);
-        hi = hi.cwiseMax(point_[i]);
+        lo = lo.cwiseMin(point(i));
+        hi = hi.cwiseMax(point(i));
     }
     int axis = 0;
     (hi - lo).maxCoeff(&axis);
-    // a permutation by the axis (ties by index: a fixed order), applied to
-    // both arrays
-    std::vector<std::uint32_t> order(end - begin);
-    std::iota(order.begin(), order.end(), begin);
+    // a permutation of the node's positions by the axis (ties by position:
+    // a fixed order), applied to the indices
+    std::vector<std::uint32_t> byAxis(end - begin);
+    std::iota(byAxis.begin(), byAxis.end(), begin);
     const std::uint32_t mid = (end - begin) / 2;
-    std::nth_element(order.begin(), order.begin() + mid, order.end(), [&](std::uint32_t a, std::uint32_t b) {
-        return point_[a][axis] < point_[b][axis] || (point_[a][axis] == point_[b][axis] && a < b);
+    std::nth_element(byAxis.begin(), byAxis.begin() + mid, byAxis.end(), [&](std::uint32_t a, std::uint32_t b) {
+        return point(a)[axis] < point(b)[axis] || (point(a)[axis] == point(b)[axis] && a < b);
     });
-    std::vector<Vec3> p(order.size()), d(order.size());
-    for (std::size_t i = 0; i < order.size(); ++i) {
-        p[i] = point_[order[i]];
-        d[i] = dipole_[order[i]];
-    }
-    std::copy(p.begin(), p.end(), point_.begin() + begin);
-    std::copy(d.begin(), d.end(), dipole_.begin() + begin);
+    for (std::uint32_t& i : byAxis) i = order_[i];
+    std::copy(byAxis.begin(), byAxis.end(), order_.begin() + begin);
     const std::uint32_t left = std::uint32_t(nodes_.size());
     nodes_.resize(left + 2);
     nodes_[n].left = left;

@@ -49,6 +49,7 @@ private:
     void build(std::uint32_t n, std::uint32_t begin, std::uint32_t end);
 
     std::vector<Vec3> point_, dipole_;  // per point, in tree order: p_i and a_i n_i
+    std::vector<std::uint32_t> order_;  // while building: tree position -> index into point_
     std::vector<Node> nodes_;
     double beta2_;
 };
