@@ -22,7 +22,6 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <limits>
 #include <optional>
 #include <sstream>
 
@@ -107,19 +106,20 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
     const double leafHalfDiagonal = 3.5 * std::sqrt(3.0) * shape.voxel;
     const openvdb::Vec3d c = transform.indexToWorld(leaf.origin().asVec3d() + openvdb::Vec3d(3.5));
     const Vec3 centre(c.x(), c.y(), c.z());
-    const double centreNearest = sdf.pointDistance(centre);
+    std::uint32_t lastNearest = 0;  // the last searched voxel's nearest point (the centre's first)
+    const double centreNearest = sdf.surfaceDistance().plane().pointDistance(centre, 0, &lastNearest);
     if (centreNearest - leafHalfDiagonal - sdf.distanceSlack() > reach) return;
     // A lower bound on the distance to the nearest surface point, carried
     // from voxel to voxel by the triangle inequality: voxels that are surely
     // beyond reach are skipped. The rest search within the distance to the
-    // last voxel's nearest point: neighbouring voxels mostly share it, so
-    // that bound is tight and the search opens fewer tree nodes than with
-    // the last distance plus the step (the triangle inequality's bound,
-    // looser by up to a voxel; docs/performance.md, Session 10).
+    // last voxel's nearest point (the first voxel: the centre's), which
+    // neighbouring voxels mostly share, so that bound is tight and the
+    // search opens fewer tree nodes than with the last distance plus the
+    // step (the triangle inequality's bound, looser by up to a voxel;
+    // docs/performance.md, Session 10).
     const PointCloud& surface = sdf.surfacePoints();
     Vec3 last = centre;
     double lo = centreNearest;
-    std::uint32_t lastNearest = std::numeric_limits<std::uint32_t>::max();
     for (auto v = leaf.beginValueAll(); v; ++v) {
         const openvdb::Vec3d w = transform.indexToWorld(v.getCoord());
         const Vec3 x(w.x(), w.y(), w.z());
@@ -127,9 +127,7 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
         last = x;
         double d = reach;
         if (lo - sdf.distanceSlack() < reach) {
-            double nearest = lastNearest == std::numeric_limits<std::uint32_t>::max()
-                                 ? centreNearest + (x - centre).norm()
-                                 : (x - surface[lastNearest]).norm();
+            double nearest = (x - surface[lastNearest]).norm();
             d = sdf.distance(x, nearest, &lastNearest);
             lo = nearest;
             if (d < shape.recordNearest) {
