@@ -57,10 +57,50 @@ TEST(WindingNumber, IsOneInsideARandomSphereAndZeroOutside) {
         const double r = i % 2 ? 0.8 : 1.2;  // 0.2 from the surface, four spacings
         const double value = w(r * dir);
         wrong += r < 1 ? !(std::abs(value - 1) < 0.1) : !(std::abs(value) < 0.1);
-        // first order at beta 2: within 0.05 of the exact sum (0.03 seen)
-        if (i < 50) EXPECT_NEAR(value, exactSum(o, r * dir), 0.05);
+        if (i < 50) EXPECT_NEAR(value, exactSum(o, r * dir), 0.01);
     }
     EXPECT_EQ(wrong, 0);
+}
+
+// Under a crease, within a spacing of both faces, the nodes' far field
+// decides much of w, and a node straddling the edge is poorly a dipole at
+// its centre: the second-order expansion (the moment) keeps w near the
+// exact sum. A random sample of a cube's faces, normals of the faces.
+TEST(WindingNumber, MatchesTheExactSumUnderTheEdgesOfACube) {
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(-0.5, 0.5);
+    Oriented o;
+    const int n = 6000;
+    for (int i = 0; i < n; ++i) {
+        const int face = i % 6, axis = face / 2;
+        const double side = face % 2 ? 0.5 : -0.5;
+        Vec3 p(u(rng), u(rng), u(rng));
+        p[axis] = side;
+        Vec3 normal = Vec3::Zero();
+        normal[axis] = face % 2 ? 1 : -1;
+        o.points.push_back(p);
+        o.normals.push_back(normal);
+        o.areas.push_back(6.0 / n);  // spacing 0.032
+    }
+    const detail::WindingNumber w(o.points, o.normals, o.areas);
+    double worst = 0, total = 0;
+    const int queries = 300;
+    for (int i = 0; i < queries; ++i) {
+        // under one of the cube's 12 edges, 0.02 .. 0.04 inside both faces
+        const int edge = i % 12, along = edge / 4;
+        Vec3 q;
+        q[along] = 0.8 * u(rng);
+        const int a = (along + 1) % 3, b = (along + 2) % 3;
+        const double depth = 0.02 + 0.02 * (u(rng) + 0.5);
+        q[a] = (edge & 1 ? 0.5 : -0.5) - (edge & 1 ? depth : -depth);
+        q[b] = (edge & 2 ? 0.5 : -0.5) - (edge & 2 ? depth : -depth);
+        const double error = std::abs(w(q) - exactSum(o, q));
+        worst = std::max(worst, error);
+        total += error;
+    }
+    // seen: 0.0168 / 0.0076 (the dipole alone: 0.0294 / 0.0164)
+    EXPECT_LT(worst, 0.022);
+    EXPECT_LT(total / queries, 0.011);
 }
 
 TEST(WindingNumber, AnOpenDiskStaysBelowOneHalf) {

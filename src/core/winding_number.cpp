@@ -54,8 +54,11 @@ void WindingNumber::build(std::uint32_t n, std::uint32_t begin, std::uint32_t en
             node.dipole += dipole;
         }
         node.centre = area > 0 ? Vec3(sum / area) : point(begin);
-        for (std::uint32_t i = begin; i < end; ++i)
-            node.radius2 = std::max(node.radius2, (point(i) - node.centre).squaredNorm());
+        for (std::uint32_t i = begin; i < end; ++i) {
+            const Vec3 offset = point(i) - node.centre;
+            node.radius2 = std::max(node.radius2, offset.squaredNorm());
+            node.moment += offset * dipole_[order_[i]].transpose();
+        }
     }
     if (end - begin <= kLeafSize) return;
     Vec3 lo = point(begin), hi = lo;
@@ -92,8 +95,10 @@ double WindingNumber::operator()(const Vec3& q) const {
         const Node& node = nodes_[stack[--top]];
         const Vec3 d = node.centre - q;
         const double r2 = d.squaredNorm();
-        if (r2 > beta2_ * node.radius2) {  // far: the node's dipole
-            w += node.dipole.dot(d) / (r2 * std::sqrt(r2));
+        if (r2 > beta2_ * node.radius2) {  // far: the node's expansion about its centre
+            const double r3 = r2 * std::sqrt(r2);
+            w += node.dipole.dot(d) / r3;
+            w += (node.moment.trace() - 3.0 * d.dot(node.moment * d) / r2) / r3;
             continue;
         }
         if (node.left == 0) {

@@ -12,10 +12,22 @@
 // or tilted neighbourhood does not decide it.
 //
 // Barnes-Hut: a k-d tree of the points keeps per node the area-weighted
-// centre c, the dipole D = sum a_i n_i and the radius r around c; a node
-// farther than beta r from q counts as its dipole, D . (c - q) / (4 pi
-// |c - q|^3) (the first-order term of Barill et al.'s expansion), so a query
-// costs O(log n). Deterministic: a fixed tree and a fixed visiting order.
+// centre c, the dipole D = sum a_i n_i, the moment M = sum (p_i - c)
+// (a_i n_i)^T and the radius r around c; a node farther than beta r from q
+// counts as its expansion about c (Barill et al.'s, to second order): with
+// d = c - q,
+//
+//   (D . d + tr M - 3 d^T M d / |d|^2) / (4 pi |d|^3)
+//
+// so a query costs O(log n). Near a sparse surface the far field decides
+// much of w: under the edges of a random cube (tests/test_winding_number.cpp)
+// the dipole alone at beta 2 was off from the exact sum by 0.05 on average,
+// the expansion at beta 2 by 0.03 and at beta 3 by 0.008; on fandisk sampled
+// at 300 points per unit area (four seeds) the dipole alone left 41 of
+// 15,105 inside signs wrong, the expansion 22, as many as the exact sum
+// (docs/parameters.md, "Sign", session 11). beta 3 costs no measurable time
+// in a whole convert.
+// Deterministic: a fixed tree and a fixed visiting order.
 //
 //     WindingNumber w(points, normals, areas);
 //     bool inside = w(q) > 0.5;
@@ -31,9 +43,9 @@ class WindingNumber {
 public:
     /// @param points, normals, areas  one entry per point (normals unit
     ///        length and outward; a point with area 0 counts for nothing)
-    /// @param beta  a node counts as its dipole beyond beta times its radius
+    /// @param beta  a node counts as its expansion beyond beta times its radius
     WindingNumber(const PointCloud& points, const std::vector<Vec3>& normals, const std::vector<double>& areas,
-                  double beta = 2.0);
+                  double beta = 3.0);
 
     /// w(q). Thread-safe.
     double operator()(const Vec3& q) const;
@@ -42,6 +54,7 @@ private:
     struct Node {
         Vec3 centre = Vec3::Zero();  // area-weighted
         Vec3 dipole = Vec3::Zero();  // sum a_i n_i
+        Eigen::Matrix3d moment = Eigen::Matrix3d::Zero();  // sum (p_i - centre) (a_i n_i)^T
         double radius2 = 0;          // squared radius around centre
         std::uint32_t begin = 0, end = 0;  // the node's points: [begin, end) of point_
         std::uint32_t left = 0;      // children left, left + 1; 0 for a leaf
