@@ -25,8 +25,8 @@
 // the expansion at beta 2 by 0.03 and at beta 3 by 0.008; on fandisk sampled
 // at 300 points per unit area (four seeds) the dipole alone left 41 of
 // 15,105 inside signs wrong, the expansion 22, as many as the exact sum
-// (docs/parameters.md, "Sign", session 11). beta 3 costs no measurable time
-// in a whole convert.
+// (docs/parameters.md, "Sign", session 11). beta 3 with the moment costs
+// about 0.02 s of a 1.5 s convert (Corn50 plant 10; docs/performance.md).
 // Deterministic: a fixed tree and a fixed visiting order.
 //
 //     WindingNumber w(points, normals, areas);
