@@ -35,6 +35,47 @@ PointCloud sphere(int count, std::uint64_t seed) {
     }
     return p;
 }
+PointCloud withNoise(PointCloud p, double sigma, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g(0.0, sigma);
+    for (Vec3& x : p) {
+        const double dz = g(rng), dy = g(rng), dx = g(rng);
+        x += Vec3(dx, dy, dz);
+    }
+    return p;
+}
+// uniformly random on the faces of the cube [-1,1]^3: flat faces, 12 creases
+PointCloud cubeSurface(int count, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(-1, 1);
+    std::uniform_int_distribution<int> face(0, 5);
+    PointCloud p;
+    for (int i = 0; i < count; ++i) {
+        const int f = face(rng);
+        const double a = u(rng), b = u(rng);
+        Vec3 x;
+        x[f / 2] = f % 2 ? 1.0 : -1.0;
+        x[(f / 2 + 1) % 3] = a;
+        x[(f / 2 + 2) % 3] = b;
+        p.push_back(x);
+    }
+    return p;
+}
+// uniformly random on a thin torus (R 0.5, r 0.08): 400 points leave a
+// spacing about r, shape a quadric over 10 neighbours cannot follow
+PointCloud sparseThinTorus(int count, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0, 1);
+    const double R = 0.5, r = 0.08;
+    PointCloud p;
+    while (int(p.size()) < count) {
+        const double t = 2 * M_PI * u(rng);
+        if (u(rng) * (R + r) > R + r * std::cos(t)) continue;
+        const double phi = 2 * M_PI * u(rng);
+        p.emplace_back((R + r * std::cos(t)) * std::cos(phi), (R + r * std::cos(t)) * std::sin(phi), r * std::sin(t));
+    }
+    return p;
+}
 }  // namespace
 
 TEST(PlaneDistance, FlatSheetIsExactNearTheSurface) {
@@ -143,4 +184,55 @@ TEST(PlaneDistance, BoundedSearchGivesTheSameAnswer) {
         lastNearest = exact;
     }
     EXPECT_GT(near, 200);  // both branches of the plane distance were taken
+}
+
+TEST(PlaneDistance, MeasuresTheNoiseOfACloudAndNotItsShape) {
+    // exact samples: smooth, creased, and too sparse for their shape (the
+    // torus's 10-neighbour quadrics alone leave 0.02 of the spacing, which
+    // one size of fit would call noise); all measure 0
+    for (const PointCloud& exact : {sphere(5000, 21), cubeSurface(6000, 22), sparseThinTorus(400, 23)}) {
+        const PlaneDistance d(exact);
+        EXPECT_LT(d.noise(), 0.005) << exact.size();
+        EXPECT_EQ(d.widening(), 1.0);
+        EXPECT_EQ(d.settings().queryNeighbors, PlaneDistanceSettings{}.queryNeighbors);
+        EXPECT_EQ(d.settings().weightWidth, PlaneDistanceSettings{}.weightWidth);
+    }
+    // Gaussian noise of 6% of the spacing (5,000 points on the unit sphere:
+    // spacing 0.05): widened all the way
+    const PointCloud noisy = withNoise(sphere(5000, 21), 0.003, 24);
+    const PlaneDistance d(noisy);
+    EXPECT_GT(d.noise(), 0.035);
+    EXPECT_LT(d.noise(), 0.06);
+    EXPECT_EQ(d.widening(), 2.0);
+    EXPECT_EQ(d.settings().queryNeighbors, 2 * PlaneDistanceSettings{}.queryNeighbors);
+    EXPECT_EQ(d.settings().weightWidth, 2 * PlaneDistanceSettings{}.weightWidth);
+    PlaneDistanceSettings off;
+    off.adaptToNoise = false;
+    const PlaneDistance fixed(noisy, off);
+    EXPECT_EQ(fixed.noise(), 0.0);
+    EXPECT_EQ(fixed.widening(), 1.0);
+}
+
+TEST(PlaneDistance, NoisyCloudsAreSmoothedTowardsTheTrueSurface) {
+    // On the true unit sphere the right distance is 0: how far from it the
+    // planes of a noisy cloud answer, adapted to the noise and not.
+    const PointCloud noisy = withNoise(sphere(5000, 31), 0.003, 32);
+    PlaneDistanceSettings off;
+    off.adaptToNoise = false;
+    const PlaneDistance adapted(noisy), fixed(noisy, off);
+    std::mt19937_64 rng(33);
+    std::normal_distribution<double> g;
+    double errAdapted = 0, errFixed = 0;
+    const int n = 20000;
+    for (int i = 0; i < n; ++i) {
+        const double z = g(rng), y = g(rng), x = g(rng);
+        const Vec3 q = Vec3(x, y, z).normalized();
+        errAdapted += adapted(q);
+        errFixed += fixed(q);
+    }
+    errAdapted /= n;
+    errFixed /= n;
+    // measured 0.00106 against 0.00209 (the noise: 0.003)
+    EXPECT_LT(errAdapted, 0.7 * errFixed) << errAdapted << " " << errFixed;
+    EXPECT_LT(errAdapted, 0.0015);
 }

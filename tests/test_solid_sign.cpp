@@ -155,12 +155,10 @@ TEST_P(RandomSphere, IsOneSolidComponentWithTheRightValuesUnderTheSurface) {
 }
 
 INSTANTIATE_TEST_SUITE_P(SolidSign, RandomSphere,
-                         // The noisy 20,000-point sphere misses the 1%: its
-                         // eps-model is rough (the tangent planes of noisy points;
-                         // +1.3% here, +2.3% at 256^3, with a volume within 0.4%).
-                         // docs/parameters.md, "Sign".
+                         // the 1% on every one (the noisy ones since the
+                         // planes adapt to noise: docs/parameters.md, "Noise")
                          ::testing::Values(SphereCase{5000, 0.0, 0.01}, SphereCase{5000, 0.003, 0.01},
-                                           SphereCase{20000, 0.0, 0.01}, SphereCase{20000, 0.003, 0.015}));
+                                           SphereCase{20000, 0.0, 0.01}, SphereCase{20000, 0.003, 0.01}));
 
 TEST(SolidSign, ThePapersSignLeaksOnTheSameSparseSphere) {
     // what the checks above guard against: inner bubbles, a hollow shell

@@ -69,7 +69,14 @@ public:
     const std::vector<Vec3>& normals() const;
     /// Local sample spacing h at each point (#P_s), normalized units.
     const std::vector<double>& spacing() const;
+    /// The settings as used: queryNeighbors and weightWidth widened for noise.
     const PlaneDistanceSettings& settings() const;
+    /// The cloud's noise over its spacing and the kurtosis of its residuals
+    /// (0 with adaptToNoise off), and the factor, 1 .. 2, the fit and blend
+    /// were widened by for them (plane_distance.cpp, estimateNoise).
+    double noise() const;
+    double noiseKurtosis() const;
+    double widening() const;
 
 private:
     struct Impl;

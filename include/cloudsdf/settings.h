@@ -82,6 +82,9 @@ struct PlaneDistanceSettings {
     double blendStart = 1.5;
     double blendEnd = 3.0;
     double cover = 1.0;
+    /// Widen normalNeighbors, queryNeighbors and weightWidth up to twice
+    /// when the cloud measures noisy (PlaneDistance::noise) {on}
+    bool adaptToNoise = true;
 };
 
 // Stages 1-5 together: f(x) = vis(x) * dist(x) - eps (cloud_sdf.h).

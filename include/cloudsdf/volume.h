@@ -40,6 +40,10 @@ struct VolumeInfo {
     std::uint64_t signEnclosedVoxels = 0;  ///< solid: voxels found enclosed and made inside
     std::uint64_t signWallVoxelsChanged = 0;  ///< solid: voxels under the surface re-signed
     std::uint64_t signWindingVoxelsChanged = 0;  ///< solid: seen voxels the winding number made inside
+    /// The cloud's measured noise over its spacing, the kurtosis of its
+    /// residuals, and the factor (1 .. 2) the plane fit and blend were
+    /// widened by for them (PlaneDistance::noise)
+    double planeNoise = 0, planeNoiseKurtosis = 0, planeWidening = 1;
     /// The frame writeVolume stores the "sdf" grid in (metadata "frame"):
     /// "normalized" (voxel centres at (i + 0.5) * voxelSize, values in
     /// normalized units; DeepSDF's frame) {default}, or "cloud": the grid's

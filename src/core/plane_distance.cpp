@@ -27,6 +27,129 @@ constexpr int kMaxQuery = 32;
 
 // |n0 . (p - p0)| / |p - p0| above this: p lies on another sheet (~30 deg).
 constexpr double kSameSheet = 0.5;
+
+/// PCA of a neighbourhood: eigenvalues ascending, the first eigenvector the normal.
+Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> neighbourhoodPca(const PointCloud& points,
+                                                                const std::uint32_t* idx, std::size_t found) {
+    Vec3 mean = Vec3::Zero();
+    for (std::size_t j = 0; j < found; ++j) mean += points[idx[j]];
+    mean /= double(found);
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (std::size_t j = 0; j < found; ++j) {
+        const Vec3 q = points[idx[j]] - mean;
+        cov += q * q.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+    eig.computeDirect(cov);
+    return eig;
+}
+
+/// Least-squares height field z = c0 + c1 x + c2 y + c3 x^2 + c4 xy + c5 y^2
+/// over points idx[0..found) around `origin`, in the PCA frame (normal = the
+/// first column), in units of h. `rss`: the residual sum of squares.
+Eigen::Matrix<double, 6, 1> fitQuadric(const PointCloud& points, const std::uint32_t* idx, std::size_t found,
+                                       const Vec3& origin, const Eigen::Matrix3d& frame, double h, double& rss,
+                                       Eigen::VectorXd* residual = nullptr) {
+    Eigen::MatrixXd a(found, 6);
+    Eigen::VectorXd z(found);
+    for (std::size_t j = 0; j < found; ++j) {
+        const Vec3 q = frame.transpose() * (points[idx[j]] - origin) / h;
+        a.row(j) << 1, q[1], q[2], q[1] * q[1], q[1] * q[2], q[2] * q[2];
+        z[j] = q[0];
+    }
+    const Eigen::Matrix<double, 6, 1> c = a.colPivHouseholderQr().solve(z);
+    const Eigen::VectorXd r = z - a * c;
+    rss = r.squaredNorm();
+    if (residual) *residual = r;
+    return c;
+}
+
+/// What the residuals of quadric fits say about a cloud's noise.
+struct NoiseEstimate {
+    double ratio = 0;     ///< the noise over the local spacing
+    double kurtosis = 0;  ///< of the residuals, each over its fit's RMS
+};
+
+/// At a sample of the points, a quadric height field z = a + bx + cy + dx^2
+/// + exy + fy^2 is fitted (least squares, in the PCA frame) to the point and
+/// its 10 nearest neighbours, and again to its 20; q10, q20 are the lower
+/// quartiles of the RMS residuals over the local spacing h. A quadric
+/// follows curvature, so an exact sample of a smooth patch leaves almost
+/// nothing; creases and detail leave residuals at some points, noise at
+/// every point: hence the quartile. Noise leaves about the same residual at
+/// both sizes (q20 = 1.17 q10, measured on noisy spheres); shape the quadric
+/// cannot follow grows as the cube of the patch's radius, 8x in the square
+/// from 10 to 20 neighbours (sparse mesh samples: q20 = 3.5 - 35 q10). With
+/// q^2 = noise^2 + shape^2 at 10 neighbours, the two sizes give the noise:
+///   shape^2 = (q20^2 - 1.17^2 q10^2) / (8 - 1.17^2),
+///   noise^2 = q10^2 - shape^2.
+/// The kurtosis of the 20-neighbour residuals tells noise (Gaussian: 2.8
+/// after the fit) from two sheets closer than the spacing, such as both
+/// faces of a thin plate, whose residuals are about +- half their gap (1.9 -
+/// 2.4): an RMS alone would call them noise. docs/parameters.md, "Noise".
+NoiseEstimate estimateNoise(const detail::PointTree& tree) {
+    constexpr int kSmall = 10, kLarge = 20;
+    constexpr double kNoiseGrowth = 1.17, kShapeGrowth = 8.0;
+    const PointCloud& points = tree.points();
+    const std::size_t n = points.size();
+    if (n < std::size_t(kLarge + 1)) return {};
+    // a fixed, thread-independent sample: every stride-th point
+    const std::size_t stride = std::max<std::size_t>(1, n / 8192);
+    const std::size_t m = (n + stride - 1) / stride;
+    std::vector<double> small(m, -1.0), large(m, -1.0), fourth(m, 0.0);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m, 64),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+        std::uint32_t idx[kLarge + 1];
+        double d2[kLarge + 1];
+        Eigen::VectorXd r;
+        for (std::size_t s = range.begin(); s != range.end(); ++s) {
+            const std::size_t i = s * stride;
+            if (tree.nearest(points[i], kLarge + 1, idx, d2) != kLarge + 1) continue;
+            const double h = std::sqrt(d2[kSmall]) * std::sqrt(M_PI / kSmall);
+            if (!(h > 0)) continue;
+            for (const int k : {kSmall, kLarge}) {
+                const std::size_t size = k + 1;
+                const auto eig = neighbourhoodPca(points, idx, size);
+                double rss = 0;
+                const auto c = fitQuadric(points, idx, size, points[i], eig.eigenvectors(), h, rss, &r);
+                if (!c.allFinite() || !std::isfinite(rss)) continue;
+                (k == kSmall ? small : large)[s] = std::sqrt(rss / double(size - 6));
+                if (k == kLarge && rss > 0) fourth[s] = (r.array() / std::sqrt(rss / double(size))).pow(4).sum();
+            }
+        }
+    });
+    NoiseEstimate e;
+    double sum4 = 0, count = 0;  // in sample order: the same sum for any thread count
+    for (std::size_t s = 0; s < m; ++s)
+        if (fourth[s] > 0) { sum4 += fourth[s]; count += kLarge + 1; }
+    e.kurtosis = count > 0 ? sum4 / count : 0;  // each fit's residuals have mean square 1
+    const auto quartile = [](std::vector<double>& r) {
+        r.erase(std::remove_if(r.begin(), r.end(), [](double x) { return !(x >= 0); }), r.end());
+        if (r.empty()) return 0.0;
+        const auto q = r.begin() + r.size() / 4;
+        std::nth_element(r.begin(), q, r.end());
+        return *q;
+    };
+    const double q10 = quartile(small), q20 = quartile(large);
+    const double shape2 = std::max(0.0, (q20 * q20 - kNoiseGrowth * kNoiseGrowth * q10 * q10) /
+                                            (kShapeGrowth - kNoiseGrowth * kNoiseGrowth));
+    e.ratio = std::sqrt(std::max(0.0, q10 * q10 - shape2));
+    return e;
+}
+
+double smoothstep(double lo, double hi, double x) {
+    const double t = std::clamp((x - lo) / (hi - lo), 0.0, 1.0);
+    return t * t * (3 - 2 * t);
+}
+
+/// How much wider than asked the planes are fitted and blended, 0 .. 1:
+/// none for a noise ratio below 0.015 (exact mesh samples measure 0 -
+/// 0.0065) or a kurtosis below 2.45 (thin plates: 1.9 - 2.4), all of it
+/// above 0.035 (Gaussian noise of 6% of the spacing measures 0.042) and
+/// 2.65, smooth steps between.
+double noiseWidening(const NoiseEstimate& e) {
+    return smoothstep(0.015, 0.035, e.ratio) * smoothstep(2.45, 2.65, e.kurtosis);
+}
 }  // namespace
 
 struct PlaneDistance::Impl {
@@ -34,6 +157,13 @@ struct PlaneDistance::Impl {
     detail::PointTree tree;
     std::vector<Vec3> normals;    // zero where no plane could be fitted
     std::vector<double> spacing;
+    double noise = 0, kurtosis = 0, widen = 1;
+    // Noisy clouds: each point's fitted quadric, z(t) = offset + slope.t +
+    // curvature |t|^2 along its normal (t: the tangential offset), and how
+    // much of it a plane's distance takes (0 .. 1).
+    struct Quadric { double offset = 0; Vec3 slope = Vec3::Zero(); double curvature = 0; };
+    std::vector<Quadric> quadric;
+    double surfaceFit = 0;
     Impl(const PointCloud& p, const PlaneDistanceSettings& s)
         : settings(s), tree(p) {}
 };
@@ -56,33 +186,55 @@ PlaneDistance::PlaneDistance(const PointCloud& points, const PlaneDistanceSettin
     impl_->normals.assign(n, Vec3::Zero());
     impl_->spacing.assign(n, 0.0);
     const int k = std::min<int>(settings.normalNeighbors, int(n) - 1);
-    // Per point: PCA plane of its k nearest neighbours (and itself), and the
-    // spacing h = r_k sqrt(pi / k) (r_k the k-th neighbour's distance), which
-    // is 1 / sqrt(density) for a uniform sample of a surface.
+    // The cloud's noise decides how widely the planes are fitted and
+    // blended: wide enough to average noise away, narrow where the cloud is
+    // exact, so that creases stay sharp (docs/parameters.md, "Noise").
+    const NoiseEstimate noise = settings.adaptToNoise ? estimateNoise(impl_->tree) : NoiseEstimate{};
+    impl_->noise = noise.ratio;
+    impl_->kurtosis = noise.kurtosis;
+    const double widen = 1.0 + noiseWidening(noise);
+    impl_->widen = widen;
+    PlaneDistanceSettings& used = impl_->settings;
+    used.queryNeighbors = std::min(kMaxQuery, int(std::lround(settings.queryNeighbors * widen)));
+    used.weightWidth = settings.weightWidth * widen;
+    // Noisy clouds: each point's plane anchored on its quadric (below), as
+    // much as they are widened: the plane through a noisy point is offset
+    // by its noise, and the planes of a convex patch all lie outside it.
+    const double surfaceFit = impl_->surfaceFit = widen - 1.0;
+    if (surfaceFit > 0) impl_->quadric.assign(n, Impl::Quadric{});
+    const int kNormal = std::min<int>(int(std::lround(settings.normalNeighbors * widen)), int(n) - 1);
+    // Per point: PCA plane of its kNormal nearest neighbours (and itself),
+    // and the spacing h = r_k sqrt(pi / k) (r_k the k-th neighbour's
+    // distance), which is 1 / sqrt(density) for a uniform sample of a surface.
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256),
                       [&](const tbb::blocked_range<std::size_t>& range) {
-        std::vector<std::uint32_t> idx(k + 1);
-        std::vector<double> d2(k + 1);
+        std::vector<std::uint32_t> idx(kNormal + 1);
+        std::vector<double> d2(kNormal + 1);
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             if (k < 1) continue;
             const std::size_t found =
-                impl_->tree.nearest(points[i], k + 1, idx.data(), d2.data());
-            impl_->spacing[i] = std::sqrt(d2[found - 1]) * std::sqrt(M_PI / double(found - 1));
+                impl_->tree.nearest(points[i], kNormal + 1, idx.data(), d2.data());
+            const std::size_t kth = std::min<std::size_t>(found - 1, std::size_t(k));
+            impl_->spacing[i] = std::sqrt(d2[kth]) * std::sqrt(M_PI / double(kth));
             if (found < 3) continue;
-            Vec3 mean = Vec3::Zero();
-            for (std::size_t j = 0; j < found; ++j) mean += points[idx[j]];
-            mean /= double(found);
-            Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-            for (std::size_t j = 0; j < found; ++j) {
-                const Vec3 q = points[idx[j]] - mean;
-                cov += q * q.transpose();
-            }
-            Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
-            eig.computeDirect(cov);
+            const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig =
+                neighbourhoodPca(points, idx.data(), found);
             const Eigen::Vector3d ev = eig.eigenvalues();
             // A line-like or degenerate neighbourhood has no plane.
             if (!(ev[1] > 1e-12 * std::max(ev[2], 1e-300))) continue;
             impl_->normals[i] = eig.eigenvectors().col(0).normalized();
+            if (surfaceFit > 0 && found >= 10) {
+                const double hi = impl_->spacing[i];
+                double rss = 0;
+                const auto c = fitQuadric(points, idx.data(), found, points[i], eig.eigenvectors(), hi, rss);
+                if (!c.allFinite()) continue;
+                const Eigen::Matrix3d f = eig.eigenvectors();
+                Impl::Quadric& q = impl_->quadric[i];
+                q.offset = std::clamp(c[0], -1.0, 1.0) * hi;
+                q.slope = c[1] * f.col(1) + c[2] * f.col(2);
+                if (q.slope.norm() > 1) q.slope.normalize();
+                q.curvature = std::clamp(0.5 * (c[3] + c[5]), -0.5, 0.5) / hi;
+            }
         }
     });
     // A lone point (or coincident points) has no spacing: borrow the median.
@@ -152,6 +304,11 @@ double PlaneDistance::operator()(const Vec3& x, double& nearest, std::uint32_t* 
             if (std::abs(n0.dot(e)) > kSameSheet * e.norm()) continue;
         }
         double dj = n.dot(x - p);
+        if (m.surfaceFit > 0) {
+            const Impl::Quadric& q = m.quadric[idx[j]];
+            const Vec3 t = (x - p) - dj * n;
+            dj -= m.surfaceFit * (q.offset + q.slope.dot(t) + q.curvature * t.squaredNorm());
+        }
         if (n.dot(n0) < 0) dj = -dj;
         // shifted by d0^2: the same ratios without underflow
         const double w = std::exp(-(d2[j] - d2[0]) * inv);
@@ -170,6 +327,9 @@ const PointCloud& PlaneDistance::points() const { return impl_->tree.points(); }
 const std::vector<Vec3>& PlaneDistance::normals() const { return impl_->normals; }
 const std::vector<double>& PlaneDistance::spacing() const { return impl_->spacing; }
 const PlaneDistanceSettings& PlaneDistance::settings() const { return impl_->settings; }
+double PlaneDistance::noise() const { return impl_->noise; }
+double PlaneDistance::noiseKurtosis() const { return impl_->kurtosis; }
+double PlaneDistance::widening() const { return impl_->widen; }
 
 SurfaceDistance::SurfaceDistance(const PointCloud& points, DistanceMode mode,
                                  const PlaneDistanceSettings& settings)

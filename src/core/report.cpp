@@ -43,6 +43,10 @@ std::string volumeReportJson(const SdfVolume& v, const std::string& file, int in
     j["plane_blend_start"] = plane.blendStart;
     j["plane_blend_end"] = plane.blendEnd;
     j["plane_cover"] = plane.cover;
+    j["plane_adapt_to_noise"] = plane.adaptToNoise;
+    j["plane_noise"] = i.planeNoise;
+    j["plane_noise_kurtosis"] = i.planeNoiseKurtosis;
+    j["plane_widening"] = i.planeWidening;
     j["query_margin"] = i.settings.sdf.queryMargin;
     j["margin"] = i.settings.sdf.margin;
     j["frame"] = i.frame;  // of the file: "cloud" = transform and values in cloud units

@@ -227,6 +227,9 @@ VolumeInfo describe(const CloudSdf& sdf, const VolumeSettings& settings, double 
     info.signEnclosedVoxels = solid.enclosedVoxels;
     info.signWallVoxelsChanged = solid.wallVoxelsChanged;
     info.signWindingVoxelsChanged = solid.windingVoxelsChanged;
+    info.planeNoise = sdf.surfaceDistance().plane().noise();
+    info.planeNoiseKurtosis = sdf.surfaceDistance().plane().noiseKurtosis();
+    info.planeWidening = sdf.surfaceDistance().plane().widening();
     info.hprRadiusSign = sdf.visibility().signRadius();
     info.hprRadiusSurface = sdf.visibility().surfaceRadius();
     info.pointsIn = sdf.counts().pointsIn;
@@ -451,6 +454,11 @@ void forEachStored(Info& i, Visit&& visit) {
     visit("plane_blend_start", s.sdf.plane.blendStart, Key::Optional);
     visit("plane_blend_end", s.sdf.plane.blendEnd, Key::Optional);
     visit("plane_cover", s.sdf.plane.cover, Key::Optional);
+    // not stored before session 12: the noise the planes adapted to
+    visit("plane_adapt_to_noise", s.sdf.plane.adaptToNoise, Key::Optional);
+    visit("plane_noise", i.planeNoise, Key::Optional);
+    visit("plane_noise_kurtosis", i.planeNoiseKurtosis, Key::Optional);
+    visit("plane_widening", i.planeWidening, Key::Optional);
     visit("query_margin", s.sdf.queryMargin, Key::Optional);
     // not stored before issue 14: the normalization's margin, the grid's frame
     visit("margin", s.sdf.margin, Key::Optional);
@@ -475,6 +483,8 @@ VolumeInfo readInfo(const openvdb::GridBase& g) {
     VolumeInfo i;
     // volumes written before the solid sign carry no "sign": they are HPR's
     i.settings.sdf.sign = SignMode::Hpr;
+    // nor did the planes adapt to noise before session 12
+    i.settings.sdf.plane.adaptToNoise = false;
     forEachStored(i, [&g](const char* key, auto& value, Key presence) {
         if (!fromMeta(g, key, value) && presence == Key::Required)
             throw InputError(std::string("volume metadata '") + key + "' is missing or of the wrong type");

@@ -6,6 +6,7 @@ ConvertSettings ConvertOptions::resolved() const {
     ConvertSettings s = settings;
     s.sdf.filter = !noFilter;
     s.sdf.normalize = !noNormalize;
+    s.sdf.plane.adaptToNoise = !noNoiseAdapt;
     s.sdf.distance = parseDistanceMode(distance);
     s.sdf.sign = parseSignMode(sign);
     return s;
@@ -46,6 +47,9 @@ void bindConvert(CLI::App& app, ConvertOptions& o) {
                    "statistical outlier removal: threshold in standard deviations")
         ->capture_default_str()->check(CLI::PositiveNumber);
     app.add_flag("--no-filter", o.noFilter, "skip statistical outlier removal");
+    app.add_flag("--no-noise-adapt", o.noNoiseAdapt,
+                 "plane dist(x): keep the fit and blend widths however noisy the cloud measures "
+                 "(default: widened up to twice for noise; `info` shows plane_noise)");
     app.add_option("--margin", s.sdf.margin,
                    "normalization margin: the cloud fills radius 1/margin (DeepSDF's preprocessing: 1.03)")
         ->capture_default_str()->check(CLI::Range(1.0, 2.0));

@@ -18,7 +18,7 @@ struct ConvertOptions {
     ConvertSettings settings;
     std::string distance = distanceModeName(SdfSettings{}.distance);
     std::string sign = signModeName(SdfSettings{}.sign);
-    bool noFilter = false, noNormalize = false;
+    bool noFilter = false, noNormalize = false, noNoiseAdapt = false;
 
     /// The settings they name. @throw ValueError an unknown mode
     ConvertSettings resolved() const;
@@ -28,7 +28,7 @@ struct ConvertOptions {
 void bindVisibility(CLI::App& app, VisibilitySettings& settings);
 /// Every option of a conversion: --resolution, --eps, --band, --distance,
 /// --sign, the visibility ones, --filter-neighbors, --filter-stddev,
-/// --no-filter, --no-normalize.
+/// --no-filter, --no-normalize, --no-noise-adapt.
 void bindConvert(CLI::App& app, ConvertOptions& options);
 
 /// --threads: at most `threads` TBB workers (0: every core).
