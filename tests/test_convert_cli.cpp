@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <random>
 #include <fstream>
 
 using namespace cloudsdf;
@@ -55,6 +56,41 @@ TEST(ConvertCli, WritesAVolumeThatInfoDescribes) {
     EXPECT_LE(j["points_filtered"].get<long>(), 3000);
     EXPECT_GT(j["surface_points"].get<long>(), 2500);
     EXPECT_EQ(j["source"].get<std::string>(), in);
+}
+
+TEST(ConvertCli, NoisyCloudsWidenThePlanesUnlessAskedNotTo) {
+    // 5,000 uniformly random points on the unit sphere with Gaussian noise
+    // 0.003 (6% of their spacing): measured noisy, the plane fit widened
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> g;
+    PointCloud noisy;
+    for (int i = 0; i < 5000; ++i) {
+        const double z = g(rng), y = g(rng), x = g(rng);
+        const double nz = g(rng), ny = g(rng), nx = g(rng);
+        noisy.push_back(Vec3(x, y, z).normalized() + 0.003 * Vec3(nx, ny, nz));
+    }
+    ScratchDir dir;
+    writeCloudPly(dir.file("noisy.ply"), noisy);
+    writeCloudPly(dir.file("exact.ply"), fibonacciSphere(5000, 1.0));
+    const auto info = [&](const std::string& cloud, const std::string& options) {
+        const RunResult c = runCli("convert " + dir.file(cloud) + " -o " + dir.file("v.vdb") +
+                                   " --resolution 64 --quiet" + options);
+        EXPECT_EQ(c.exitCode, 0) << c.err;
+        const RunResult i = runCli("info " + dir.file("v.vdb") + " --json");
+        EXPECT_EQ(i.exitCode, 0) << i.err;
+        return nlohmann::json::parse(i.out);
+    };
+    const auto adapted = info("noisy.ply", "");
+    EXPECT_TRUE(adapted["plane_adapt_to_noise"].get<bool>());
+    EXPECT_GT(adapted["plane_noise"].get<double>(), 0.035);
+    EXPECT_EQ(adapted["plane_widening"].get<double>(), 2.0);
+    const auto fixed = info("noisy.ply", " --no-noise-adapt");
+    EXPECT_FALSE(fixed["plane_adapt_to_noise"].get<bool>());
+    EXPECT_EQ(fixed["plane_noise"].get<double>(), 0.0);
+    EXPECT_EQ(fixed["plane_widening"].get<double>(), 1.0);
+    const auto exact = info("exact.ply", "");
+    EXPECT_LT(exact["plane_noise"].get<double>(), 0.005);
+    EXPECT_EQ(exact["plane_widening"].get<double>(), 1.0);
 }
 
 TEST(ConvertCli, SameBytesForAnyThreadCount) {

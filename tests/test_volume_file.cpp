@@ -198,6 +198,7 @@ TEST(VolumeInfoFile, EverySettingComesBackThroughTheFile) {
     s.sdf.plane.blendStart = 1.25;
     s.sdf.plane.blendEnd = 2.75;
     s.sdf.plane.cover = 0.9;
+    s.sdf.plane.adaptToNoise = false;
     s.sdf.queryMargin = 0.5;  // wider than the band needs: kept as given
     SdfVolume v = convertCloud(cloud, s);
     writeVolume(dir.file("v.vdb"), v);
@@ -219,6 +220,7 @@ TEST(VolumeInfoFile, EverySettingComesBackThroughTheFile) {
     EXPECT_EQ(r.sdf.plane.blendStart, 1.25);
     EXPECT_EQ(r.sdf.plane.blendEnd, 2.75);
     EXPECT_EQ(r.sdf.plane.cover, 0.9);
+    EXPECT_FALSE(r.sdf.plane.adaptToNoise);
     EXPECT_EQ(r.sdf.queryMargin, 0.5);
     EXPECT_TRUE(r.sdf.normalize);
 }
@@ -230,6 +232,10 @@ TEST(VolumeInfoFile, AVolumeOfVersion010ReadsTheDefaultsOfLaterKeys) {
     const SdfSettings d;
     EXPECT_EQ(i.settings.sdf.plane.normalNeighbors, d.plane.normalNeighbors);
     EXPECT_EQ(i.settings.sdf.plane.blendEnd, d.plane.blendEnd);
+    // made before the planes adapted to noise
+    EXPECT_FALSE(i.settings.sdf.plane.adaptToNoise);
+    EXPECT_EQ(i.planeNoise, 0.0);
+    EXPECT_EQ(i.planeWidening, 1.0);
     EXPECT_EQ(i.settings.sdf.queryMargin, d.queryMargin);
     EXPECT_EQ(i.settings.sdf.sign, SignMode::Solid);
     EXPECT_EQ(i.resolution(), 32);

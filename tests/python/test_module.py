@@ -256,6 +256,17 @@ def test_margin_scales_the_normalization():
         cloudsdf.convert(pts, margin=0.5)
 
 
+def test_adapt_to_noise_is_the_clis_no_noise_adapt():
+    rng = np.random.default_rng(5)
+    v = rng.normal(size=(5000, 3))
+    pts = v / np.linalg.norm(v, axis=1, keepdims=True) + rng.normal(scale=0.003, size=(5000, 3))
+    adapted = cloudsdf.convert(pts, resolution=64).info()
+    fixed = cloudsdf.convert(pts, resolution=64, adapt_to_noise=False).info()
+    assert adapted["plane_adapt_to_noise"] and adapted["plane_widening"] == 2.0
+    assert adapted["plane_noise"] > 0.035
+    assert not fixed["plane_adapt_to_noise"] and fixed["plane_widening"] == 1.0
+
+
 def test_bad_input_raises_python_exceptions(tmp_path):
     pts = fibonacci_sphere(500, 1.0)
     with pytest.raises(ValueError, match="no points"):
