@@ -27,6 +27,16 @@
 // Measured (docs/eval.md): the mean surface error at 100 points per unit
 // area falls from 2.5% of the object's size (eq. 3) to 0.5-0.7% (spot, fandisk).
 //
+// A noisy cloud (adaptToNoise, on by default) gets wider planes: the
+// constructor measures the noise over the spacing from quadric fits at a
+// sample of the points (noise(), noiseKurtosis()) and, for Gaussian-like
+// noise, fits the normals to up to twice as many neighbours, blends up to
+// twice as many planes twice as wide, and moves each plane onto its point's
+// fitted quadric, s_i -= offset_i + slope_i . t + curvature_i |t|^2 (t the
+// tangential part of x - p_i), since a plane through a noisy point carries
+// its noise. An exact cloud measures no noise and is not changed
+// (docs/parameters.md, "Noise").
+//
 //     PlaneDistance dist(sdf.surfacePoints());     // normalized units
 //     double d = dist(x);                          // >= 0, thread-safe
 //
@@ -69,7 +79,9 @@ public:
     const std::vector<Vec3>& normals() const;
     /// Local sample spacing h at each point (#P_s), normalized units.
     const std::vector<double>& spacing() const;
-    /// The settings as used: queryNeighbors and weightWidth widened for noise.
+    /// The settings as used: queryNeighbors and weightWidth widened for noise
+    /// (normalNeighbors stays the spacing's k; the normals were fitted to
+    /// up to twice as many).
     const PlaneDistanceSettings& settings() const;
     /// The cloud's noise over its spacing and the kurtosis of its residuals
     /// (0 with adaptToNoise off), and the factor, 1 .. 2, the fit and blend
