@@ -1,6 +1,7 @@
 // `cloudsdf convert` and `info` as a user runs them: real files in, one
 // clear error line and no output file for every kind of bad input, the same
 // bytes for any thread count.
+#include "random_clouds.h"
 #include "support.h"
 
 #include <cloudsdf/io.h>
@@ -9,7 +10,6 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
-#include <random>
 #include <fstream>
 
 using namespace cloudsdf;
@@ -61,16 +61,8 @@ TEST(ConvertCli, WritesAVolumeThatInfoDescribes) {
 TEST(ConvertCli, NoisyCloudsWidenThePlanesUnlessAskedNotTo) {
     // 5,000 uniformly random points on the unit sphere with Gaussian noise
     // 0.003 (6% of their spacing): measured noisy, the plane fit widened
-    std::mt19937_64 rng(5);
-    std::normal_distribution<double> g;
-    PointCloud noisy;
-    for (int i = 0; i < 5000; ++i) {
-        const double z = g(rng), y = g(rng), x = g(rng);
-        const double nz = g(rng), ny = g(rng), nx = g(rng);
-        noisy.push_back(Vec3(x, y, z).normalized() + 0.003 * Vec3(nx, ny, nz));
-    }
     ScratchDir dir;
-    writeCloudPly(dir.file("noisy.ply"), noisy);
+    writeCloudPly(dir.file("noisy.ply"), randomSphere(5000, 0.003, 5));
     writeCloudPly(dir.file("exact.ply"), fibonacciSphere(5000, 1.0));
     const auto info = [&](const std::string& cloud, const std::string& options) {
         const RunResult c = runCli("convert " + dir.file(cloud) + " -o " + dir.file("v.vdb") +

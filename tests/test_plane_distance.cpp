@@ -1,5 +1,6 @@
 // PlaneDistance: the local-plane dist(x) that removes eq. (3)'s sparse-
 // sampling overestimate, against planes and spheres with known distances.
+#include "random_clouds.h"
 #include "support.h"
 
 #include <cloudsdf/error.h>
@@ -9,6 +10,8 @@
 #include <random>
 
 using namespace cloudsdf;
+using cloudsdf::test::randomSphere;
+using cloudsdf::test::randomTorus;
 
 namespace {
 PointCloud jitteredGrid(int n, double spacing, std::uint64_t seed) {
@@ -35,15 +38,6 @@ PointCloud sphere(int count, std::uint64_t seed) {
     }
     return p;
 }
-PointCloud withNoise(PointCloud p, double sigma, std::uint64_t seed) {
-    std::mt19937_64 rng(seed);
-    std::normal_distribution<double> g(0.0, sigma);
-    for (Vec3& x : p) {
-        const double dz = g(rng), dy = g(rng), dx = g(rng);
-        x += Vec3(dx, dy, dz);
-    }
-    return p;
-}
 // uniformly random on the faces of the cube [-1,1]^3: flat faces, 12 creases
 PointCloud cubeSurface(int count, std::uint64_t seed) {
     std::mt19937_64 rng(seed);
@@ -58,21 +52,6 @@ PointCloud cubeSurface(int count, std::uint64_t seed) {
         x[(f / 2 + 1) % 3] = a;
         x[(f / 2 + 2) % 3] = b;
         p.push_back(x);
-    }
-    return p;
-}
-// uniformly random on a thin torus (R 0.5, r 0.08): 400 points leave a
-// spacing about r, shape a quadric over 10 neighbours cannot follow
-PointCloud sparseThinTorus(int count, std::uint64_t seed) {
-    std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(0, 1);
-    const double R = 0.5, r = 0.08;
-    PointCloud p;
-    while (int(p.size()) < count) {
-        const double t = 2 * M_PI * u(rng);
-        if (u(rng) * (R + r) > R + r * std::cos(t)) continue;
-        const double phi = 2 * M_PI * u(rng);
-        p.emplace_back((R + r * std::cos(t)) * std::cos(phi), (R + r * std::cos(t)) * std::sin(phi), r * std::sin(t));
     }
     return p;
 }
@@ -187,10 +166,12 @@ TEST(PlaneDistance, BoundedSearchGivesTheSameAnswer) {
 }
 
 TEST(PlaneDistance, MeasuresTheNoiseOfACloudAndNotItsShape) {
-    // exact samples: smooth, creased, and too sparse for their shape (the
-    // torus's 10-neighbour quadrics alone leave 0.02 of the spacing, which
-    // one size of fit would call noise); all measure 0
-    for (const PointCloud& exact : {sphere(5000, 21), cubeSurface(6000, 22), sparseThinTorus(400, 23)}) {
+    // exact samples: smooth, creased, and too sparse for their shape (a thin
+    // torus, R 0.5, r 0.08, whose 400 points leave a spacing about r: its
+    // 10-neighbour quadrics alone leave 0.02 of the spacing, which one size
+    // of fit would call noise); all measure 0
+    for (const PointCloud& exact :
+         {randomSphere(5000, 0.0, 21), cubeSurface(6000, 22), randomTorus(400, 0.5, 0.08, 23)}) {
         const PlaneDistance d(exact);
         EXPECT_LT(d.noise(), 0.005) << exact.size();
         EXPECT_EQ(d.widening(), 1.0);
@@ -199,7 +180,7 @@ TEST(PlaneDistance, MeasuresTheNoiseOfACloudAndNotItsShape) {
     }
     // Gaussian noise of 6% of the spacing (5,000 points on the unit sphere:
     // spacing 0.05): widened all the way
-    const PointCloud noisy = withNoise(sphere(5000, 21), 0.003, 24);
+    const PointCloud noisy = randomSphere(5000, 0.003, 24);
     const PlaneDistance d(noisy);
     EXPECT_GT(d.noise(), 0.035);
     EXPECT_LT(d.noise(), 0.06);
@@ -216,7 +197,7 @@ TEST(PlaneDistance, MeasuresTheNoiseOfACloudAndNotItsShape) {
 TEST(PlaneDistance, NoisyCloudsAreSmoothedTowardsTheTrueSurface) {
     // On the true unit sphere the right distance is 0: how far from it the
     // planes of a noisy cloud answer, adapted to the noise and not.
-    const PointCloud noisy = withNoise(sphere(5000, 31), 0.003, 32);
+    const PointCloud noisy = randomSphere(5000, 0.003, 31);
     PlaneDistanceSettings off;
     off.adaptToNoise = false;
     const PlaneDistance adapted(noisy), fixed(noisy, off);
@@ -232,7 +213,7 @@ TEST(PlaneDistance, NoisyCloudsAreSmoothedTowardsTheTrueSurface) {
     }
     errAdapted /= n;
     errFixed /= n;
-    // measured 0.00106 against 0.00209 (the noise: 0.003)
+    // measured 0.00109 against 0.00209 (the noise: 0.003)
     EXPECT_LT(errAdapted, 0.7 * errFixed) << errAdapted << " " << errFixed;
     EXPECT_LT(errAdapted, 0.0015);
 }

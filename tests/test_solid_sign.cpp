@@ -2,6 +2,7 @@
 // uniformly random samples of a sphere, a torus and a disk, with and without
 // Gaussian noise, judged against the analytic SDF of the eps-model. The
 // paper's sign (--sign hpr) fails the same checks on the sparse sphere.
+#include "random_clouds.h"
 #include "support.h"
 
 #include <cloudsdf/measure.h>
@@ -19,37 +20,12 @@
 #include <set>
 
 using namespace cloudsdf;
+using cloudsdf::test::randomSphere;
+using cloudsdf::test::randomTorus;
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-PointCloud randomSphere(int n, double noise, std::uint64_t seed) {
-    std::mt19937_64 rng(seed);
-    std::normal_distribution<double> g;
-    PointCloud out;
-    while (int(out.size()) < n) {
-        Vec3 v(g(rng), g(rng), g(rng));
-        if (!(v.norm() > 1e-9)) continue;
-        v.normalize();
-        out.push_back(v + noise * Vec3(g(rng), g(rng), g(rng)));
-    }
-    return out;
-}
-
-// Torus around z, uniform by area (rejection on the area element R + r cos t).
-PointCloud randomTorus(int n, double R, double r, std::uint64_t seed) {
-    std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(0, 1);
-    PointCloud out;
-    while (int(out.size()) < n) {
-        const double t = 2 * kPi * u(rng);
-        if (u(rng) * (R + r) > R + r * std::cos(t)) continue;
-        const double p = 2 * kPi * u(rng);
-        out.emplace_back((R + r * std::cos(t)) * std::cos(p), (R + r * std::cos(t)) * std::sin(p), r * std::sin(t));
-    }
-    return out;
-}
 
 PointCloud randomDisk(int n, std::uint64_t seed) {
     std::mt19937_64 rng(seed);

@@ -159,11 +159,10 @@ struct PlaneDistance::Impl {
     std::vector<double> spacing;
     double noise = 0, kurtosis = 0, widen = 1;
     // Noisy clouds: each point's fitted quadric, z(t) = offset + slope.t +
-    // curvature |t|^2 along its normal (t: the tangential offset), and how
-    // much of it a plane's distance takes (0 .. 1).
+    // curvature |t|^2 along its normal (t: the tangential offset); a plane's
+    // distance takes widen - 1 (0 .. 1) of it. Empty when widen is 1.
     struct Quadric { double offset = 0; Vec3 slope = Vec3::Zero(); double curvature = 0; };
     std::vector<Quadric> quadric;
-    double surfaceFit = 0;
     Impl(const PointCloud& p, const PlaneDistanceSettings& s)
         : settings(s), tree(p) {}
 };
@@ -200,8 +199,7 @@ PlaneDistance::PlaneDistance(const PointCloud& points, const PlaneDistanceSettin
     // Noisy clouds: each point's plane anchored on its quadric (below), as
     // much as they are widened: the plane through a noisy point is offset
     // by its noise, and the planes of a convex patch all lie outside it.
-    const double surfaceFit = impl_->surfaceFit = widen - 1.0;
-    if (surfaceFit > 0) impl_->quadric.assign(n, Impl::Quadric{});
+    if (widen > 1.0) impl_->quadric.assign(n, Impl::Quadric{});
     const int kNormal = std::min<int>(int(std::lround(settings.normalNeighbors * widen)), int(n) - 1);
     // Per point: PCA plane of its kNormal nearest neighbours (and itself),
     // and the spacing h = r_k sqrt(pi / k) (r_k the k-th neighbour's
@@ -223,12 +221,12 @@ PlaneDistance::PlaneDistance(const PointCloud& points, const PlaneDistanceSettin
             // A line-like or degenerate neighbourhood has no plane.
             if (!(ev[1] > 1e-12 * std::max(ev[2], 1e-300))) continue;
             impl_->normals[i] = eig.eigenvectors().col(0).normalized();
-            if (surfaceFit > 0 && found >= 10) {
+            if (widen > 1.0 && found >= 10) {
                 const double hi = impl_->spacing[i];
                 double rss = 0;
-                const auto c = fitQuadric(points, idx.data(), found, points[i], eig.eigenvectors(), hi, rss);
+                const Eigen::Matrix3d& f = eig.eigenvectors();
+                const auto c = fitQuadric(points, idx.data(), found, points[i], f, hi, rss);
                 if (!c.allFinite()) continue;
-                const Eigen::Matrix3d f = eig.eigenvectors();
                 Impl::Quadric& q = impl_->quadric[i];
                 q.offset = std::clamp(c[0], -1.0, 1.0) * hi;
                 q.slope = c[1] * f.col(1) + c[2] * f.col(2);
@@ -304,10 +302,10 @@ double PlaneDistance::operator()(const Vec3& x, double& nearest, std::uint32_t* 
             if (std::abs(n0.dot(e)) > kSameSheet * e.norm()) continue;
         }
         double dj = n.dot(x - p);
-        if (m.surfaceFit > 0) {
+        if (m.widen > 1.0) {
             const Impl::Quadric& q = m.quadric[idx[j]];
             const Vec3 t = (x - p) - dj * n;
-            dj -= m.surfaceFit * (q.offset + q.slope.dot(t) + q.curvature * t.squaredNorm());
+            dj -= (m.widen - 1.0) * (q.offset + q.slope.dot(t) + q.curvature * t.squaredNorm());
         }
         if (n.dot(n0) < 0) dj = -dj;
         // shifted by d0^2: the same ratios without underflow
