@@ -83,7 +83,7 @@ endfunction()
 file(GLOB CLOUDSDF_PCL_SOURCES CONFIGURE_DEPENDS src/core/pcl/*.cpp)
 add_library(cloudsdf_pcl OBJECT ${CLOUDSDF_PCL_SOURCES})
 set_target_properties(cloudsdf_pcl PROPERTIES LINKER_LANGUAGE CXX POSITION_INDEPENDENT_CODE ON)
-target_include_directories(cloudsdf_pcl PRIVATE include ${PCL_INCLUDE_DIRS})
+target_include_directories(cloudsdf_pcl PRIVATE include src ${PCL_INCLUDE_DIRS})
 target_compile_definitions(cloudsdf_pcl PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(cloudsdf_pcl PRIVATE Eigen3::Eigen)
 

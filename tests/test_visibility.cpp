@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -114,6 +115,36 @@ TEST(ViewHull, LikelyVerticesChangeNothing) {
         }
     }
     EXPECT_GT(reused, 0);  // the one-Qhull path must be taken too
+}
+
+TEST(ViewHull, SpatialOrderGivesTheSameHull) {
+    // The culling in Morton order (what VisibilityModel passes) against index
+    // order: the same visible points and answers, on a cloud whose index
+    // order is random, with and without the subset of likely vertices, and
+    // with exact duplicates (ties the subset's choice must break by index).
+    PointCloud cloud = torusCloud(20000, 0.7, 0.25);
+    for (int i = 0; i < 500; ++i) cloud.push_back(cloud[std::size_t(37 * i)]);
+    const std::vector<int> order = spatialOrder(cloud);
+    std::vector<int> sorted(order);
+    std::sort(sorted.begin(), sorted.end());
+    for (int i = 0; i < int(cloud.size()); ++i) ASSERT_EQ(sorted[std::size_t(i)], i);  // a permutation
+    // neighbours in it are near: the mean step is a small part of the size
+    double step = 0;
+    for (std::size_t k = 1; k < order.size(); ++k) step += (cloud[order[k]] - cloud[order[k - 1]]).norm();
+    EXPECT_LT(step / double(order.size()), 0.03);
+    const PointCloud queries = randomInBox(5000, 1.2, 12);
+    for (const Vec3& c : fibonacciSphere(3, 2.0)) {
+        const std::vector<int> wider = ViewHull(cloud, c, 300.0, false).visibleIndices();
+        EXPECT_EQ(ViewHull(cloud, c, 300.0, false, true, nullptr, HullAlgorithm::Lifted, &order).visibleIndices(),
+                  wider);
+        for (const std::vector<int>* likely : {static_cast<const std::vector<int>*>(nullptr), &wider}) {
+            const ViewHull plain(cloud, c, 30.0, true, true, likely);
+            const ViewHull ordered(cloud, c, 30.0, true, true, likely, HullAlgorithm::Lifted, &order);
+            ASSERT_EQ(ordered.visibleIndices(), plain.visibleIndices());
+            EXPECT_EQ(ordered.culledPoints(), plain.culledPoints());
+            for (const Vec3& x : queries) ASSERT_EQ(ordered.sees(x), plain.sees(x)) << x.transpose();
+        }
+    }
 }
 
 // The lifted lower hull (the default) against Qhull, the reference: the

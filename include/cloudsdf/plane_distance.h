@@ -70,6 +70,13 @@ public:
     double operator()(const Vec3& x, double& nearest, std::uint32_t* nearestIndex = nullptr) const;
     /// eq. (3): distance to the nearest point. `bound` and `nearestIndex` as above.
     double pointDistance(const Vec3& x, double bound = 0, std::uint32_t* nearestIndex = nullptr) const;
+    /// The blended distance of x whose nearest point (eq. (3)) is already
+    /// known: its index and squared distance, exactly as the tree gives them.
+    /// operator()(x, nearest, nearestIndex) is this after a tree search.
+    double distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance) const;
+    /// Appends the index of every point closer than `radius` to x (the
+    /// tree's order: deterministic, not sorted).
+    void pointsWithin(const Vec3& x, double radius, std::vector<std::uint32_t>& index) const;
     /// The k (1 .. 32) nearest points to x, nearest first: their indices into
     /// points() and squared distances. Returns how many were found.
     std::size_t nearest(const Vec3& x, std::size_t k, std::uint32_t* index, double* squaredDistance) const;
@@ -116,6 +123,9 @@ public:
         if (mode_ == DistanceMode::Plane) return (*plane_)(x, nearest, nearestIndex);
         return nearest = plane_->pointDistance(x, nearest, nearestIndex);
     }
+    /// operator()(x, ...) of x whose nearest point and its squared distance
+    /// are already known (PlaneDistance::distanceFromNearest).
+    double distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance) const;
     /// eq. (3) whatever the mode: 1-Lipschitz, for conservative culling
     /// (dist(x) >= pointDistance(x) - cover * h, and equal beyond blendEnd * h).
     double pointDistance(const Vec3& x) const { return plane_->pointDistance(x); }

@@ -48,12 +48,17 @@ public:
     ///                same whatever they are, and when no other point lies
     ///                outside their hull, Qhull runs once, on them only {none}
     /// @param algorithm  how the hull is computed {Lifted}
+    /// @param spatialOrder  every index of `points` once, neighbours in
+    ///                space near each other (spatialOrder()): the culling
+    ///                visits the points in it, so that its queries of the
+    ///                subset's hull stay in cache. The same hull {index order}
     /// @throw ValueError radius not larger than every |p - C|
     /// @throw InputError Qhull failed for a reason other than a flat input
     ViewHull(const PointCloud& points, const Vec3& view, double radius,
              bool keepQueryStructure = true, bool cull = true,
              const std::vector<int>* likelyVertices = nullptr,
-             HullAlgorithm algorithm = HullAlgorithm::Lifted);
+             HullAlgorithm algorithm = HullAlgorithm::Lifted,
+             const std::vector<int>* spatialOrder = nullptr);
 
     /// Indices into `points` of the points visible from C (hull vertices).
     /// In increasing order.
@@ -115,6 +120,10 @@ private:
     std::vector<double> cellInner2_;
 };
 
+/// The indices of `points` in Morton (Z-curve) order over their bounding
+/// box, ties by index: near points near each other. Deterministic.
+std::vector<int> spatialOrder(const PointCloud& points);
+
 /// The surface subset P_s (METHOD.md, 5) and the k sign hulls of eq. (2).
 ///
 /// The constructor builds each view's surface hull (P_s is their union) and
@@ -167,6 +176,7 @@ private:
     VisibilitySettings settings_;
     PointCloud views_;
     std::vector<std::vector<int>> surfaceVisible_;  // per view: its visible points at the surface radius
+    std::vector<int> spatialOrder_;                 // of points_, for the hulls' culling
     std::vector<double> signR_;                     // per view: the sign hull's flip radius
     std::vector<int> surface_;
     double signRadius_ = 0, surfaceRadius_ = 0, queryRadius_ = 0;

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <numeric>
 
 namespace cloudsdf::detail {
 
@@ -369,19 +368,26 @@ LowerHull lowerHull(const std::vector<std::array<double, 3>>& points, bool wantT
 
     // Hilbert order (short walks), then x, y, z, index: points with the
     // same (x, y) end up together, the lowest first.
-    std::vector<std::uint64_t> key(n);
+    // (The keys sorted beside their indices: the comparisons read memory in
+    // order, not key[a] at random.)
+    struct Keyed {
+        std::uint64_t key;
+        int index;
+    };
+    std::vector<Keyed> keyed(n);
     const i64 shift = 24;  // 40-bit coordinates -> 16-bit Hilbert cells
     for (int i = 0; i < n; ++i)
-        key[i] = hilbertIndex(std::uint32_t(q[i].x >> shift), std::uint32_t(q[i].y >> shift));
-    std::vector<int> order(n);
-    std::iota(order.begin(), order.end(), 0);
-    std::sort(order.begin(), order.end(), [&](int a, int b) {
-        if (key[a] != key[b]) return key[a] < key[b];
+        keyed[i] = Keyed{hilbertIndex(std::uint32_t(q[i].x >> shift), std::uint32_t(q[i].y >> shift)), i};
+    std::sort(keyed.begin(), keyed.end(), [&](const Keyed& ka, const Keyed& kb) {
+        if (ka.key != kb.key) return ka.key < kb.key;
+        const int a = ka.index, b = kb.index;
         if (q[a].x != q[b].x) return q[a].x < q[b].x;
         if (q[a].y != q[b].y) return q[a].y < q[b].y;
         if (q[a].z != q[b].z) return q[a].z < q[b].z;
         return a < b;
     });
+    std::vector<int> order(n);
+    for (int k = 0; k < n; ++k) order[k] = keyed[k].index;
     // One representative per (x, y): the rest lie above it or on it.
     std::vector<int> reps, sameAs(n, -1);
     reps.reserve(n);

@@ -204,11 +204,13 @@ PlaneDistance::PlaneDistance(const PointCloud& points, const PlaneDistanceSettin
     // Per point: PCA plane of its kNormal nearest neighbours (and itself),
     // and the spacing h = r_k sqrt(pi / k) (r_k the k-th neighbour's
     // distance), which is 1 / sqrt(density) for a uniform sample of a surface.
+    const std::vector<std::uint32_t>& order = impl_->tree.order();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256),
                       [&](const tbb::blocked_range<std::size_t>& range) {
         std::vector<std::uint32_t> idx(kNormal + 1);
         std::vector<double> d2(kNormal + 1);
-        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+        for (std::size_t r = range.begin(); r != range.end(); ++r) {
+            const std::size_t i = order[r];  // each point's own results: any order gives the same
             if (k < 1) continue;
             const std::size_t found =
                 impl_->tree.nearest(points[i], kNormal + 1, idx.data(), d2.data());
@@ -268,17 +270,29 @@ double PlaneDistance::operator()(const Vec3& x) const {
     return (*this)(x, nearest);
 }
 
+void PlaneDistance::pointsWithin(const Vec3& x, double radius, std::vector<std::uint32_t>& index) const {
+    impl_->tree.within(x, radius, index);
+}
+
 double PlaneDistance::operator()(const Vec3& x, double& nearest, std::uint32_t* nearestIndex) const {
+    // Most queries (a volume's band) are farther than blendEnd * h, where
+    // the answer is eq. (3): one nearest neighbour decides that, at a
+    // fraction of the cost of the full neighbourhood.
+    double d2 = 0;
+    const std::uint32_t i = impl_->tree.nearest(x, d2, nearest);
+    if (nearestIndex) *nearestIndex = i;
+    nearest = std::sqrt(d2);
+    return distanceFromNearest(x, i, d2);
+}
+
+double PlaneDistance::distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance) const {
     const Impl& m = *impl_;
     const PlaneDistanceSettings& ps = m.settings;
     std::uint32_t idx[kMaxQuery];
     double d2[kMaxQuery];
-    // Most queries (a volume's band) are farther than blendEnd * h, where
-    // the answer is eq. (3): one nearest neighbour decides that, at a
-    // fraction of the cost of the full neighbourhood.
-    idx[0] = m.tree.nearest(x, d2[0], nearest);
-    if (nearestIndex) *nearestIndex = idx[0];
-    const double d0 = nearest = std::sqrt(d2[0]);
+    idx[0] = nearestIndex;
+    d2[0] = squaredDistance;
+    const double d0 = std::sqrt(d2[0]);
     const double h = m.spacing[idx[0]];
     if (!(h > 0)) return d0;
     const double end = ps.blendEnd * h;
@@ -328,6 +342,11 @@ const PlaneDistanceSettings& PlaneDistance::settings() const { return impl_->set
 double PlaneDistance::noise() const { return impl_->noise; }
 double PlaneDistance::noiseKurtosis() const { return impl_->kurtosis; }
 double PlaneDistance::widening() const { return impl_->widen; }
+
+double SurfaceDistance::distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance) const {
+    return mode_ == DistanceMode::Plane ? plane_->distanceFromNearest(x, nearestIndex, squaredDistance)
+                                        : std::sqrt(squaredDistance);
+}
 
 SurfaceDistance::SurfaceDistance(const PointCloud& points, DistanceMode mode,
                                  const PlaneDistanceSettings& settings)

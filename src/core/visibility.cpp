@@ -179,7 +179,7 @@ bool ViewHull::insidePlane(const Plane& p, const Vec3& y) const {
 
 ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
                    bool keepQueryStructure, bool cull, const std::vector<int>* likelyVertices,
-                   HullAlgorithm algorithm)
+                   HullAlgorithm algorithm, const std::vector<int>* spatialOrder)
     : view_(view), radius_(radius) {
     const int n = int(points.size());
     // View frame: e0 looks from C towards the origin (the cloud's centre).
@@ -187,16 +187,23 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
     e1_ = (std::abs(e0_.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(e0_).normalized();
     e2_ = e0_.cross(e1_);
 
-    // Flipped points relative to C, plus C itself (the origin) last.
-    std::vector<Vec3> flippedPoints(n);
-    for (int i = 0; i < n; ++i) {
+    // The culling below visits the points in `spatialOrder` (slot s holds
+    // point at(s)), so that consecutive queries of the subset's hull land in
+    // the same few cells of its grid; everything it decides is per point,
+    // and what it hands on is sorted by index again.
+    const bool ordered = spatialOrder && int(spatialOrder->size()) == n;
+    auto at = [&](int s) { return ordered ? (*spatialOrder)[s] : s; };
+    // Point i flipped relative to C (C itself is the origin).
+    auto flipOf = [&](int i) {
         const Vec3 q = points[i] - view;
         const double r = q.norm();
         if (!(r < radius))
             throw ValueError("HPR radius " + std::to_string(radius) +
                              " does not exceed the distance to every point");
-        flippedPoints[i] = r > 0 ? Vec3(q * (2.0 * radius / r - 1.0)) : Vec3::Zero();
-    }
+        return r > 0 ? Vec3(q * (2.0 * radius / r - 1.0)) : Vec3(Vec3::Zero());
+    };
+    std::vector<Vec3> flippedPoints(n);  // by slot
+    for (int s = 0; s < n; ++s) flippedPoints[s] = flipOf(at(s));
 
     // Exact culling: the hull of a subset lies inside the full hull, so a
     // point strictly inside the hull of a subset cannot be a vertex of (or
@@ -216,20 +223,21 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
             // cone of the cloud as seen from C, in gnomonic coordinates
             double uMin = 1e300, uMax = -1e300, vMin = 1e300, vMax = -1e300;
             std::vector<double> pu(n), pv(n);
-            for (int i = 0; i < n; ++i) {
-                const double a = flippedPoints[i].dot(e0_);
-                pu[i] = a > 0 ? flippedPoints[i].dot(e1_) / a : 0;
-                pv[i] = a > 0 ? flippedPoints[i].dot(e2_) / a : 0;
-                uMin = std::min(uMin, pu[i]); uMax = std::max(uMax, pu[i]);
-                vMin = std::min(vMin, pv[i]); vMax = std::max(vMax, pv[i]);
+            for (int s = 0; s < n; ++s) {
+                const double a = flippedPoints[s].dot(e0_);
+                pu[s] = a > 0 ? flippedPoints[s].dot(e1_) / a : 0;
+                pv[s] = a > 0 ? flippedPoints[s].dot(e2_) / a : 0;
+                uMin = std::min(uMin, pu[s]); uMax = std::max(uMax, pu[s]);
+                vMin = std::min(vMin, pv[s]); vMax = std::max(vMax, pv[s]);
             }
             const double inv = cells / (std::max(uMax - uMin, vMax - vMin) * (1 + 1e-9) + 1e-300);
-            for (int i = 0; i < n; ++i) {
-                const int ci = std::min(cells - 1, int((pu[i] - uMin) * inv));
-                const int cj = std::min(cells - 1, int((pv[i] - vMin) * inv));
+            for (int s = 0; s < n; ++s) {
+                const int ci = std::min(cells - 1, int((pu[s] - uMin) * inv));
+                const int cj = std::min(cells - 1, int((pv[s] - vMin) * inv));
                 const std::size_t c = std::size_t(cj) * cells + ci;
-                const double rho = flippedPoints[i].squaredNorm();
-                if (rho > bestRho[c]) { bestRho[c] = rho; best[c] = i; }
+                const double rho = flippedPoints[s].squaredNorm();
+                // the nearest to C per cell, ties to the lowest index
+                if (rho > bestRho[c] || (rho == bestRho[c] && at(s) < best[c])) { bestRho[c] = rho; best[c] = at(s); }
             }
             for (int i : best)
                 if (i >= 0) isRep[i] = 1;
@@ -242,8 +250,9 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
             ViewHull coarse(reps, view, radius, true, false, nullptr, algorithm);
             if (!coarse.flat()) {
                 std::vector<int> outside;
-                for (int i = 0; i < n; ++i)
-                    if (!isRep[i] && coarse.seesFlipped(flippedPoints[i])) outside.push_back(i);
+                for (int s = 0; s < n; ++s)
+                    if (!isRep[at(s)] && coarse.seesFlipped(flippedPoints[s])) outside.push_back(at(s));
+                if (ordered) std::sort(outside.begin(), outside.end());
                 if (outside.empty()) {
                     // Nothing outside the subset's hull: it is the hull.
                     for (int& v : coarse.visible_) v = repIndex[v];
@@ -265,8 +274,10 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
     const int m = int(candidates.size());
     std::vector<double> flipped;
     flipped.reserve(3 * (m + 1));
-    for (int i : candidates)
-        for (int k = 0; k < 3; ++k) flipped.push_back(flippedPoints[i][k]);
+    for (int i : candidates) {
+        const Vec3 y = ordered ? flipOf(i) : flippedPoints[i];  // the same numbers either way
+        for (int k = 0; k < 3; ++k) flipped.push_back(y[k]);
+    }
     flipped.resize(flipped.size() + 3, 0.0);  // C
 
     QhullResult hull = algorithm == HullAlgorithm::Lifted
@@ -516,6 +527,34 @@ bool ViewHull::seesBruteForce(const Vec3& x) const {
 // ---------------------------------------------------------------------------
 // VisibilityModel
 
+std::vector<int> spatialOrder(const PointCloud& points) {
+    const int n = int(points.size());
+    Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
+    for (const Vec3& p : points) { lo = lo.cwiseMin(p); hi = hi.cwiseMax(p); }
+    const double extent = (hi - lo).maxCoeff();
+    const double scale = extent > 0 ? double((1 << 21) - 1) / extent : 0.0;
+    // 21 bits per axis, interleaved
+    auto spread = [](std::uint64_t v) {
+        v &= 0x1fffff;
+        v = (v | v << 32) & 0x1f00000000ffffULL;
+        v = (v | v << 16) & 0x1f0000ff0000ffULL;
+        v = (v | v << 8) & 0x100f00f00f00f00fULL;
+        v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+        v = (v | v << 2) & 0x1249249249249249ULL;
+        return v;
+    };
+    std::vector<std::pair<std::uint64_t, int>> keyed(n);
+    for (int i = 0; i < n; ++i) {
+        const Vec3 c = (points[i] - lo) * scale;
+        const auto axis = [&](int k) { return std::uint64_t(std::clamp(c[k], 0.0, double((1 << 21) - 1))); };
+        keyed[i] = {spread(axis(0)) | spread(axis(1)) << 1 | spread(axis(2)) << 2, i};
+    }
+    std::sort(keyed.begin(), keyed.end());
+    std::vector<int> order(n);
+    for (int i = 0; i < n; ++i) order[i] = keyed[i].second;
+    return order;
+}
+
 namespace {
 std::string gib(double bytes) {
     char text[32];
@@ -548,6 +587,7 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
     surfaceVisible_.resize(k);
     signR_.resize(k);
     std::vector<double> surfaceR(k);
+    spatialOrder_ = spatialOrder(points);
     if (interrupter) interrupter->start("Hidden point removal");
     // One task per view, each hull single-threaded.
     std::atomic<int> finished{0};
@@ -557,7 +597,8 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
         double far = 0;
         for (const Vec3& p : points) far = std::max(far, (p - c).norm());
         surfaceR[v] = far * std::pow(10.0, s.gammaSurface);
-        surfaceVisible_[v] = ViewHull(points, c, surfaceR[v], false, true, nullptr, s.hull).visibleIndices();
+        surfaceVisible_[v] =
+            ViewHull(points, c, surfaceR[v], false, true, nullptr, s.hull, &spatialOrder_).visibleIndices();
         // The sign hull must contain every later query in its flip sphere.
         signR_[v] = (c.norm() + queryRadius_) * std::pow(10.0, s.gammaSign);
         ++finished;
@@ -586,7 +627,7 @@ ViewHull VisibilityModel::signHull(int v) const {
     // either way; see ViewHull).
     const bool nested = settings_.gammaSign <= settings_.gammaSurface;
     return ViewHull(points_, views_[v], signR_[v], true, true, nested ? &surfaceVisible_[v] : nullptr,
-                    settings_.hull);
+                    settings_.hull, &spatialOrder_);
 }
 
 std::vector<int> VisibilityModel::sweepOrder() const {

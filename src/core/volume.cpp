@@ -4,6 +4,7 @@
 #include "cloudsdf/cloud_sdf.h"
 #include "cloudsdf/error.h"
 #include "cloudsdf/solid_sign.h"
+#include "detail/box_nearest.h"
 #include "detail/phase.h"
 #include "detail/vdb_check.h"
 
@@ -19,6 +20,7 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -97,42 +99,68 @@ bool bandValue(double f, double band, float& value) {
     return active;
 }
 
+/// eq. (3) at the voxels of one leaf that have a surface point within
+/// `cap`: the nearest point's index and squared distance, found through the
+/// leaf's eight 4^3 cubes (box_nearest.h: the same answers as one k-d tree
+/// search per voxel, at about half the cost on a band's voxels).
+struct LeafNearest {
+    openvdb::util::NodeMask<3> found;
+    std::array<std::uint32_t, 512> index;
+    std::array<double, 512> squaredDistance;
+};
+
+/// False: no voxel of the leaf has a point within `cap`.
+bool nearestInLeaf(const Coord& origin, const PlaneDistance& cloud, const openvdb::math::Transform& transform,
+                   double voxel, double cap, LeafNearest& out) {
+    auto world = [&](const openvdb::Vec3d& index) {
+        const openvdb::Vec3d w = transform.indexToWorld(index);
+        return Vec3(w.x(), w.y(), w.z());
+    };
+    const openvdb::Vec3d o = origin.asVec3d();
+    const detail::BoxNearest leaf(cloud, world(o + openvdb::Vec3d(3.5)), 3.5 * voxel, cap);
+    if (leaf.empty()) return false;
+    // Two levels: a 4^3 cube's candidates are few enough to scan per voxel;
+    // a third level of 2^3 cubes, or none (each voxel scanning the leaf's),
+    // cost more (docs/performance.md, Session 13).
+    for (int c4 = 0; c4 < 8; ++c4) {
+        const Coord a(c4 & 4 ? 4 : 0, c4 & 2 ? 4 : 0, c4 & 1 ? 4 : 0);
+        const detail::BoxNearest cube(leaf, world(o + a.asVec3d() + openvdb::Vec3d(1.5)), 1.5 * voxel);
+        if (cube.empty()) continue;
+        for (int i = 0; i < 4; ++i)
+            for (int j = 0; j < 4; ++j)
+                for (int k = 0; k < 4; ++k) {
+                    const Coord v = a + Coord(i, j, k);
+                    const int n = int(FloatTree::LeafNodeType::coordToOffset(v));
+                    // the voxel's centre exactly as the value loop computes it
+                    if (cube.nearest(world((origin + v).asVec3d()), out.index[n], out.squaredDistance[n]))
+                        out.found.setOn(n);
+                }
+    }
+    return true;
+}
+
 /// dist(x) at every voxel of one leaf, and both values eq. (1) can give it.
 void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const openvdb::math::Transform& transform,
                   const BandShape& shape, PendingSign& pending) {
     pending.nearest.origin = leaf.origin();
     const double reach = shape.reach;
     const float fBand = float(shape.band);
-    const double leafHalfDiagonal = 3.5 * std::sqrt(3.0) * shape.voxel;
-    const openvdb::Vec3d c = transform.indexToWorld(leaf.origin().asVec3d() + openvdb::Vec3d(3.5));
-    const Vec3 centre(c.x(), c.y(), c.z());
-    std::uint32_t lastNearest = 0;  // the last searched voxel's nearest point (the centre's first)
-    const double centreNearest = sdf.surfaceDistance().plane().pointDistance(centre, 0, &lastNearest);
-    if (centreNearest - leafHalfDiagonal - sdf.distanceSlack() > reach) return;
-    // A lower bound on the distance to the nearest surface point, carried
-    // from voxel to voxel by the triangle inequality: voxels that are surely
-    // beyond reach are skipped. The rest search within the distance to the
-    // last voxel's nearest point (the first voxel: the centre's), which
-    // neighbouring voxels mostly share, so that bound is tight and the
-    // search opens fewer tree nodes than with the last distance plus the
-    // step (the triangle inequality's bound, looser by up to a voxel;
-    // docs/performance.md, Session 10).
-    const PointCloud& surface = sdf.surfacePoints();
-    Vec3 last = centre;
-    double lo = centreNearest;
+    // A voxel whose nearest point lies beyond reach + slack has dist >=
+    // reach (CloudSdf::distanceSlack): |f| >= band whatever the sign.
+    LeafNearest nearest;
+    if (!nearestInLeaf(leaf.origin(), sdf.surfaceDistance().plane(), transform, shape.voxel,
+                       reach + sdf.distanceSlack(), nearest))
+        return;
     for (auto v = leaf.beginValueAll(); v; ++v) {
-        const openvdb::Vec3d w = transform.indexToWorld(v.getCoord());
-        const Vec3 x(w.x(), w.y(), w.z());
-        lo -= (x - last).norm();
-        last = x;
         double d = reach;
-        if (lo - sdf.distanceSlack() < reach) {
-            double nearest = (x - surface[lastNearest]).norm();
-            d = sdf.distance(x, nearest, &lastNearest);
-            lo = nearest;
+        const int n = int(v.pos());
+        if (nearest.found.isOn(n)) {
+            const openvdb::Vec3d w = transform.indexToWorld(v.getCoord());
+            d = sdf.surfaceDistance().distanceFromNearest(Vec3(w.x(), w.y(), w.z()), nearest.index[n],
+                                                          nearest.squaredDistance[n]);
             if (d < shape.recordNearest) {
-                pending.nearest.recorded.setOn(v.pos());
-                pending.nearest.nearest.push_back(lastNearest);
+                pending.nearest.recorded.setOn(n);
+                pending.nearest.nearest.push_back(nearest.index[n]);
             }
         }
         if (d >= reach) {  // |f| >= band whatever the sign

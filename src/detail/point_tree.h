@@ -10,8 +10,20 @@
 #include <cstdint>
 #include <limits>
 #include <utility>
+#include <vector>
 
 namespace cloudsdf::detail {
+
+/// The order a nanoflann tree keeps its points in (leaf by leaf, so
+/// neighbours in it are neighbours in space): a loop that searches near
+/// every point in turn stays in cache in it, unlike in a file's order, which
+/// for a mesh sample is random (the outlier filter of the 1,000,000-point
+/// synthetic plant: 2.1 s -> 1.3 s; docs/performance.md, Session 13). The
+/// member's name changed in nanoflann 1.5.
+template <class Tree>
+auto treeOrder(const Tree& tree) -> decltype((tree.vAcc)) { return tree.vAcc; }
+template <class Tree>
+auto treeOrder(const Tree& tree) -> decltype((tree.vAcc_)) { return tree.vAcc_; }
 
 class PointTree {
 public:
@@ -23,6 +35,8 @@ public:
     PointTree& operator=(const PointTree&) = delete;
 
     const PointCloud& points() const { return data_.points; }
+    /// Every index once, in the tree's order (treeOrder).
+    const std::vector<std::uint32_t>& order() const { return treeOrder(tree_); }
 
     /// Up to k nearest points, nearest first; returns how many were found.
     std::size_t nearest(const Vec3& x, std::size_t k, std::uint32_t* index, double* squaredDistance) const {
@@ -48,6 +62,13 @@ public:
         return index;
     }
 
+    /// Appends the index of every point closer than `radius` to x, in the
+    /// tree's order (deterministic, not sorted).
+    void within(const Vec3& x, double radius, std::vector<std::uint32_t>& out) const {
+        Within result{radius * radius, out};
+        tree_.findNeighbors(result, x.data(), nanoflann::SearchParams());
+    }
+
 private:
     struct Adaptor {
         PointCloud points;
@@ -65,6 +86,18 @@ private:
         double worstDist() const { return worst; }
         bool addPoint(double d2, std::uint32_t i) {
             if (d2 < worst) { worst = d2; index = i; }
+            return true;
+        }
+    };
+
+    // nanoflann result set that keeps only the indices of a radius search.
+    struct Within {
+        double radius2;
+        std::vector<std::uint32_t>& out;
+        bool full() const { return true; }
+        double worstDist() const { return radius2; }
+        bool addPoint(double d2, std::uint32_t i) {
+            if (d2 < radius2) out.push_back(i);
             return true;
         }
     };

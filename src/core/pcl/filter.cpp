@@ -6,6 +6,7 @@
 #include "cloudsdf/filter.h"
 
 #include "cloudsdf/error.h"
+#include "detail/point_tree.h"
 #include "quiet_pcl.h"
 
 #include <pcl/filters/statistical_outlier_removal.h>
@@ -51,10 +52,14 @@ pcl::Indices parallelOutlierRemoval(const pcl::PointCloud<pcl::PointXYZ>::ConstP
     const int searcherK = settings.neighbors + 1;  // the query finds itself
     std::vector<float> distances(n);
     std::vector<char> valid(n, 0);
+    // Each point's own statistic, so visiting them in the tree's order (near
+    // ones together: in cache; detail::treeOrder) gives the same distances.
+    const auto& order = detail::treeOrder(tree);
     tbb::parallel_for(tbb::blocked_range<int>(0, n, 512), [&](const tbb::blocked_range<int>& range) {
         std::vector<std::uint32_t> nnIndices(searcherK);
         std::vector<float> nnDists(searcherK);
-        for (int i = range.begin(); i != range.end(); ++i) {
+        for (int r = range.begin(); r != range.end(); ++r) {
+            const int i = int(order[r]);
             if (tree.knnSearch((*cloud)[i].data, std::size_t(searcherK), nnIndices.data(), nnDists.data()) <
                 std::size_t(searcherK)) {
                 distances[i] = 0.0f;

@@ -1,0 +1,97 @@
+#include "detail/box_nearest.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace cloudsdf::detail {
+
+namespace {
+
+// The cube is widened by this (relative) before any test: voxel centres
+// computed through the grid's transform may lie a rounding error outside
+// it, and a candidate kept too many costs nothing but time.
+constexpr double kPad = 1e-7;
+
+// max over the corners of the cube of |corner - p|: |x - p| is convex in x.
+double farthestCorner(const Vec3& centre, double half, const Vec3& p) {
+    const Vec3 d = (p - centre).cwiseAbs() + Vec3::Constant(half);
+    return d.norm();
+}
+
+}  // namespace
+
+BoxNearest::BoxNearest(const PlaneDistance& cloud, const Vec3& centre, double half, double cap)
+    : centre_(centre), half_(half * (1 + kPad) + 1e-12), cap_(cap) {
+    const PointCloud& points = cloud.points();
+    std::uint32_t nearest = 0;
+    const double d = cloud.pointDistance(centre, 0, &nearest);
+    const double halfDiagonal = std::sqrt(3.0) * half_;
+    if (d - halfDiagonal >= cap) return;  // |x - p| >= d - |x - centre| >= cap everywhere
+    const double reach = std::min(farthestCorner(centre, half_, points[nearest]), cap);
+    std::vector<std::uint32_t> near;
+    cloud.pointsWithin(centre, (reach + halfDiagonal) * (1 + kPad) + 1e-12, near);
+    std::vector<Candidate> all(near.size());
+    for (std::size_t k = 0; k < near.size(); ++k) {
+        const Vec3& p = points[near[k]];
+        all[k] = Candidate{p.x(), p.y(), p.z(), near[k]};
+    }
+    keep(all.data(), all.size(), points[nearest]);
+}
+
+BoxNearest::BoxNearest(const BoxNearest& parent, const Vec3& centre, double half)
+    : centre_(centre), half_(half * (1 + kPad) + 1e-12), cap_(parent.cap_) {
+    // The parent's nearest candidate to the centre is a point of the cloud
+    // near it: a good reference (any point of the cloud is a valid one).
+    if (parent.candidates_.empty()) return;
+    const Candidate* best = &parent.candidates_[0];
+    double bestD2 = std::numeric_limits<double>::infinity();
+    for (const Candidate& c : parent.candidates_) {
+        const double dx = centre.x() - c.x, dy = centre.y() - c.y, dz = centre.z() - c.z;
+        const double e = dx * dx + dy * dy + dz * dz;
+        if (e < bestD2) { bestD2 = e; best = &c; }
+    }
+    keep(parent.candidates_.data(), parent.candidates_.size(), Vec3(best->x, best->y, best->z));
+}
+
+void BoxNearest::keep(const Candidate* from, std::size_t count, const Vec3& reference) {
+    // Every nearest point lies within `reach` of the cube...
+    const double reach = std::min(farthestCorner(centre_, half_, reference), cap_) * (1 + kPad) + 1e-12;
+    const double reach2 = reach * reach;
+    const Vec3 p = reference - centre_;
+    const double p2 = p.squaredNorm();
+    candidates_.reserve(count / 4 + 8);
+    for (std::size_t k = 0; k < count; ++k) {
+        const Candidate& c = from[k];
+        const Vec3 q(c.x - centre_.x(), c.y - centre_.y(), c.z - centre_.z());
+        const Vec3 out = (q.cwiseAbs() - Vec3::Constant(half_)).cwiseMax(0.0);
+        if (out.squaredNorm() > reach2) continue;
+        // ...and on its side of the bisector with the reference somewhere in
+        // the cube: min over x = centre + t, |t_i| <= half, of
+        // |x - q|^2 - |x - p|^2 = |q|^2 - |p|^2 - 2 t.(q - p) is at t = half sign(q - p).
+        const double q2 = q.squaredNorm();
+        const double least = q2 - p2 - 2.0 * half_ * (q - p).lpNorm<1>();
+        if (least > 1e-9 * (q2 + p2) + 1e-18) continue;
+        candidates_.push_back(c);
+    }
+}
+
+bool BoxNearest::nearest(const Vec3& x, std::uint32_t& index, double& squaredDistance) const {
+    double best = std::numeric_limits<double>::infinity();
+    const Candidate* found = nullptr;
+    for (const Candidate& c : candidates_) {
+        // summed as nanoflann's L2_Simple_Adaptor sums, so the same value
+        const double dx = x.x() - c.x, dy = x.y() - c.y, dz = x.z() - c.z;
+        double d2 = 0;
+        d2 += dx * dx;
+        d2 += dy * dy;
+        d2 += dz * dz;
+        if (d2 < best) { best = d2; found = &c; }
+    }
+    if (!found || !(best < cap_ * cap_)) return false;
+    index = found->index;
+    squaredDistance = best;
+    return true;
+}
+
+}  // namespace cloudsdf::detail

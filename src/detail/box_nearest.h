@@ -1,0 +1,65 @@
+#pragma once
+// Private to the library: exact nearest surface points for the voxels of a
+// small cube, the distance pass's one-nearest searches (volume.cpp).
+//
+// A volume's band asks the nearest point of millions of voxels, most of
+// them far from the cloud (the band reaches 0.1 + 2 eps beyond it), where a
+// k-d tree search opens many cells whose points all lie farther than the
+// answer. Neighbouring voxels share their candidates, so a cube of voxels
+// gathers them once: every point that is the nearest of some x in the cube
+// lies within U = max over the corners of |corner - p| of the cube, for any
+// point p (|x - p| is convex in x), and on x's side of the bisector of p and
+// itself; a point q with the whole cube on p's side (|x - p| < |x - q| for
+// every x in it: linear in x, so decided at one corner) is never nearest.
+// Against a far sheet that leaves the points under the cube and about a
+// cube's width around, whatever the distance. A child cube takes its
+// candidates from its parent's, with the same two tests, so a leaf of 8^3
+// voxels is searched once in the tree and its eight 4^3 cubes from the
+// survivors; each voxel then scans a few dozen points (volume.cpp).
+//
+// Exact: the candidates always include the nearest point of every x in the
+// cube whose nearest lies within `cap`, and nearest() compares the same
+// squared distances, summed in the same order, as the tree. (Only where two
+// points are exactly equally near may it name the other of them.)
+//
+//     BoxNearest leaf(plane, centre, half, cap);
+//     BoxNearest cube(leaf, childCentre, childHalf);  // a cube inside the leaf
+//     if (cube.nearest(x, index, d2)) ...          // else |x - p| >= cap for all p
+#include "cloudsdf/plane_distance.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace cloudsdf::detail {
+
+class BoxNearest {
+public:
+    /// The cube of half side `half` round `centre`, its candidates from the
+    /// whole cloud (one nearest search and one radius search in its tree).
+    BoxNearest(const PlaneDistance& cloud, const Vec3& centre, double half, double cap);
+    /// A cube inside `parent`'s (with the same cap), its candidates drawn from the parent's.
+    BoxNearest(const BoxNearest& parent, const Vec3& centre, double half);
+
+    /// x's nearest point (x inside the cube): its index and squared
+    /// distance. False where every point lies at least `cap` from x.
+    bool nearest(const Vec3& x, std::uint32_t& index, double& squaredDistance) const;
+    /// No point can be nearer than `cap` to any x in the cube.
+    bool empty() const { return candidates_.empty(); }
+    /// How many points the cube keeps as candidates.
+    std::size_t size() const { return candidates_.size(); }
+
+private:
+    struct Candidate {
+        double x, y, z;
+        std::uint32_t index;
+    };
+    // Appends what of `from` can be the nearest point in this cube, given
+    // that `reference` is a point of the cloud.
+    void keep(const Candidate* from, std::size_t count, const Vec3& reference);
+
+    Vec3 centre_;
+    double half_ = 0, cap_ = 0;
+    std::vector<Candidate> candidates_;  // in the order they were found
+};
+
+}  // namespace cloudsdf::detail
