@@ -46,7 +46,7 @@ add_test(NAME pyopenvdb.read_all
 set_tests_properties(pyopenvdb.read_all PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # Blender imports a default volume with "sdf" the grid shown (skipped without
-# blender; CI does not install it: docs/volume-format.md records a run).
+# blender; CI installs it: CLOUDSDF_WITH_BLENDER in .ci/run).
 find_program(BLENDER_PROGRAM blender)
 set(CLOUDSDF_BLENDER "")
 if(BLENDER_PROGRAM)

@@ -9,6 +9,7 @@ packages=(build-essential cmake ninja-build pkg-config
           python3 python3-numpy python3-openvdb python3-open3d
           python3-dev pybind11-dev python3-pybind11 python3-pytest dpkg-dev)
 [ "${CLOUDSDF_WITH_SLURM:-0}" = 1 ] && packages+=(slurm-wlm munge)  # tests/slurm: a real Slurm
+[ "${CLOUDSDF_WITH_BLENDER:-0}" = 1 ] && packages+=(blender)        # the blender.import test
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -22,6 +22,11 @@
 // squared distances, summed in the same order, as the tree. (Only where two
 // points are exactly equally near may it name the other of them.)
 //
+// Near a medial point (the middle of a sphere, under a wide band) nearly
+// every point can be nearest and a cube keeps most of the cloud; a tree
+// search per voxel there opens as many, so the cube is still the cheaper
+// (docs/performance.md, Session 13: a sphere's whole inside at --band 0.85).
+//
 //     BoxNearest leaf(plane, centre, half, cap);
 //     BoxNearest cube(leaf, childCentre, childHalf);  // a cube inside the leaf
 //     if (cube.nearest(x, index, d2)) ...          // else |x - p| >= cap for all p
