@@ -35,7 +35,6 @@ double bruteNearest(const PointCloud& points, const Vec3& x) {
 
 struct Tally {
     int found = 0, beyond = 0;
-    double candidates = 0, cubes = 0;
 };
 
 // Cubes of half side 3.5 voxels at random places, their eight 1.5-voxel
@@ -49,8 +48,6 @@ Tally checkCubes(const PointCloud& points, double voxel, double cap, int cubes, 
     for (int c = 0; c < cubes; ++c) {
         const Vec3 centre(where(rng), where(rng), where(rng));
         const detail::BoxNearest leaf(cloud, centre, 3.5 * voxel, cap);
-        t.candidates += double(leaf.size());
-        t.cubes += 1;
         for (int k = 0; k < 8; ++k) {
             const Vec3 offset(k & 4 ? 2 : -2, k & 2 ? 2 : -2, k & 1 ? 2 : -2);
             const Vec3 sub = centre + voxel * offset;

@@ -133,8 +133,11 @@ TEST_P(RandomSphere, IsOneSolidComponentWithTheRightValuesUnderTheSurface) {
 INSTANTIATE_TEST_SUITE_P(SolidSign, RandomSphere,
                          // the 1% on every one (the noisy ones since the
                          // planes adapt to noise: docs/parameters.md, "Noise")
+                         // 60,000: dense enough that the sign hulls take one point in four
+                         // (VolumeSettings::signHullCell)
                          ::testing::Values(SphereCase{5000, 0.0, 0.01}, SphereCase{5000, 0.003, 0.01},
-                                           SphereCase{20000, 0.0, 0.01}, SphereCase{20000, 0.003, 0.01}));
+                                           SphereCase{20000, 0.0, 0.01}, SphereCase{20000, 0.003, 0.01},
+                                           SphereCase{60000, 0.0, 0.01}));
 
 TEST(SolidSign, ThePapersSignLeaksOnTheSameSparseSphere) {
     // what the checks above guard against: inner bubbles, a hollow shell

@@ -1,4 +1,5 @@
 // Hidden point removal and the visibility sign (METHOD.md, 4-7).
+#include "random_clouds.h"
 #include "support.h"
 
 #include <cloudsdf/error.h>
@@ -300,6 +301,57 @@ TEST(VisibilityModel, SurfaceSubsetDropsPointsBuriedInAThickShell) {
     for (int i : model.surfaceIndices()) inner += i >= 3000;
     EXPECT_EQ(inner, 0);
     EXPECT_GT(model.surfaceIndices().size(), 2900u);
+}
+
+TEST(PointCells, SameCubeSameCell) {
+    const PointCloud pts{{0, 0, 0}, {0.09, 0.09, 0.09}, {0.11, 0, 0}, {0, 0.11, 0}, {0.05, 0.05, 0.05}, {0.5, 0.5, 0.5}};
+    const PointCells cells = pointCells(pts, 0.1);
+    ASSERT_EQ(cells.cellOf.size(), pts.size());
+    EXPECT_EQ(cells.count, 4);
+    EXPECT_EQ(cells.cellOf[0], cells.cellOf[1]);
+    EXPECT_EQ(cells.cellOf[0], cells.cellOf[4]);
+    EXPECT_NE(cells.cellOf[0], cells.cellOf[2]);
+    EXPECT_NE(cells.cellOf[2], cells.cellOf[3]);
+    EXPECT_NE(cells.cellOf[3], cells.cellOf[5]);
+    for (int c : cells.cellOf) EXPECT_TRUE(c >= 0 && c < cells.count);
+    EXPECT_THROW(pointCells(pts, 0.0), ValueError);
+    EXPECT_THROW(pointCells(pts, 1e-9), ValueError);
+    EXPECT_EQ(pointCells(PointCloud{}, 0.1).count, 0);
+}
+
+TEST(VisibilityModel, TheSignHullOfASubsetSeesWhatTheExactOneSeesAndLittleMore) {
+    // 60,000 random points on the unit sphere (spacing about 0.014); cubes of
+    // 0.03 keep about a third. The subset's hull lies inside the exact one:
+    // every query the exact hull sees it sees, and what it sees besides lies
+    // just under the surface, between the kept points.
+    const PointCloud cloud = test::randomSphere(60000, 0.0, 21);
+    const VisibilityModel model(cloud, VisibilitySettings{}, std::sqrt(3.0) + 1e-6);
+    const PointCells cells = pointCells(cloud, 0.03);
+    const PointCloud queries = randomInBox(30000, 1.2, 9);
+    for (int v : {0, 17, 33}) {
+        const ViewHull exact = model.signHull(v), subset = model.signHull(v, &cells);
+        EXPECT_LT(subset.visibleIndices().size(), exact.visibleIndices().size() / 2);
+        const std::vector<int>& surface = model.surfaceVisible(v);
+        for (int i : subset.visibleIndices())
+            ASSERT_TRUE(std::binary_search(surface.begin(), surface.end(), i));
+        int lost = 0, gained = 0, hidden = 0;
+        double deepest = 0;
+        for (const Vec3& x : queries) {
+            const bool e = exact.sees(x), s = subset.sees(x);
+            hidden += !e;
+            lost += e && !s;
+            if (s && !e) {
+                ++gained;
+                deepest = std::max(deepest, 1.0 - x.norm());
+            }
+        }
+        EXPECT_EQ(lost, 0) << "view " << v;
+        EXPECT_GT(hidden, 5000);
+        EXPECT_LT(gained, hidden / 500) << "view " << v;  // 5-12 of 18,000 measured
+        EXPECT_LT(deepest, 0.025) << "view " << v;  // 0.011-0.018 measured: about half a cube
+    }
+    const PointCells ofAnother = pointCells(PointCloud(10, Vec3::Zero()), 0.1);
+    EXPECT_THROW(model.signHull(0, &ofAnother), ValueError);
 }
 
 TEST(VisibilityModel, ANoiseFreeSheetOverTheMemoryBudgetFailsClearly) {

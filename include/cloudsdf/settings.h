@@ -126,7 +126,21 @@ struct VolumeSettings {
     /// Half-width of the band of active voxels in normalized units; <= 0
     /// selects the default 0.1 + eps + 2 voxels (DeepSDF clamps |sdf| to 0.1).
     double band = 0;
+    /// The sign hulls' points: at most one per cube of this many voxels a
+    /// side (the one nearest the view), so a dense cloud's 50 hulls hold the
+    /// grid's detail and not every point. The hull of a subset lies inside
+    /// the exact one: it sees every voxel the exact hull sees, and a few
+    /// voxels just under the surface besides, which the solid sign then
+    /// corrects (docs/parameters.md, "The sign hulls' subset") {< 0: 2 with
+    /// the solid sign, 0 with hpr}; 0: every point (the exact eq. (2)).
+    double signHullCell = -1;
 };
+
+/// The sign hull cell `volume` asks for under `sign`: its own, or the
+/// default (a volume records this).
+inline double signHullCell(const VolumeSettings& volume, SignMode sign) {
+    return volume.signHullCell >= 0 ? volume.signHullCell : sign == SignMode::Solid ? 2.0 : 0.0;
+}
 
 struct ConvertSettings {
     SdfSettings sdf;

@@ -89,6 +89,7 @@ public:
     std::size_t culledPoints() const { return culled_; }
 
 private:
+    friend class VisibilityModel;  // renumbers the visible points of a subset's hull
     struct Plane { double n[3]; double d; };          // n.y + d <= 0 inside
     struct Triangle2 { double u[3], v[3]; };          // gnomonic projection
     /// A far facet as sees() tests it: its plane, and its projection as three
@@ -120,6 +121,16 @@ private:
     std::vector<double> cellInner2_;
 };
 
+/// The points' cells in a uniform grid of spacing `cell`: cellOf[i] in
+/// 0 .. count - 1, the same id for points in the same cube. Deterministic.
+struct PointCells {
+    std::vector<int> cellOf;
+    int count = 0;
+};
+/// @throw ValueError cell not positive, or so small that the cloud spans
+///        more than 2^21 cells along an axis
+PointCells pointCells(const PointCloud& points, double cell);
+
 /// The indices of `points` in Morton (Z-curve) order over their bounding
 /// box, ties by index: near points near each other. Deterministic.
 std::vector<int> spatialOrder(const PointCloud& points);
@@ -150,7 +161,13 @@ public:
     int sign(const Vec3& x, int* hint = nullptr) const;
 
     /// View v's sign hull, built now: the hull sign() asks. Thread-safe.
-    ViewHull signHull(int view) const;
+    /// With `subset`: the hull of the points the view sees at the surface
+    /// radius, one per cell (the nearest to C, ties to the lowest index). It
+    /// lies inside the exact hull, so it sees whatever that one sees, and
+    /// also a few points just under the surface, where a chord between two
+    /// kept points passes above them: up to about half a cell deep
+    /// (docs/parameters.md, "The sign hulls' subset").
+    ViewHull signHull(int view, const PointCells* subset = nullptr) const;
     /// The order in which a sweep should visit the views: consecutive ones
     /// far apart on the view sphere, so that a visible query meets a view
     /// that sees it within the first few (speed only, never the answer).

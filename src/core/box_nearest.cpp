@@ -31,12 +31,10 @@ BoxNearest::BoxNearest(const PlaneDistance& cloud, const Vec3& centre, double ha
     const double reach = std::min(farthestCorner(centre, half_, points[nearest]), cap);
     std::vector<std::uint32_t> near;
     cloud.pointsWithin(centre, (reach + halfDiagonal) * (1 + kPad) + 1e-12, near);
-    std::vector<Candidate> all(near.size());
-    for (std::size_t k = 0; k < near.size(); ++k) {
+    keep(near.size(), [&](std::size_t k) {
         const Vec3& p = points[near[k]];
-        all[k] = Candidate{p.x(), p.y(), p.z(), near[k]};
-    }
-    keep(all.data(), all.size(), points[nearest]);
+        return Candidate{p.x(), p.y(), p.z(), near[k]};
+    }, points[nearest]);
 }
 
 BoxNearest::BoxNearest(const BoxNearest& parent, const Vec3& centre, double half)
@@ -47,14 +45,24 @@ BoxNearest::BoxNearest(const BoxNearest& parent, const Vec3& centre, double half
     const Candidate* best = &parent.candidates_[0];
     double bestD2 = std::numeric_limits<double>::infinity();
     for (const Candidate& c : parent.candidates_) {
-        const double dx = centre.x() - c.x, dy = centre.y() - c.y, dz = centre.z() - c.z;
-        const double e = dx * dx + dy * dy + dz * dz;
+        const double e = treeSquaredDistance(centre, c);
         if (e < bestD2) { bestD2 = e; best = &c; }
     }
-    keep(parent.candidates_.data(), parent.candidates_.size(), Vec3(best->x, best->y, best->z));
+    keep(parent.candidates_.size(), [&](std::size_t k) { return parent.candidates_[k]; },
+         Vec3(best->x, best->y, best->z));
 }
 
-void BoxNearest::keep(const Candidate* from, std::size_t count, const Vec3& reference) {
+double BoxNearest::treeSquaredDistance(const Vec3& x, const Candidate& c) {
+    const double dx = x.x() - c.x, dy = x.y() - c.y, dz = x.z() - c.z;
+    double d2 = 0;
+    d2 += dx * dx;
+    d2 += dy * dy;
+    d2 += dz * dz;
+    return d2;
+}
+
+template <class At>
+void BoxNearest::keep(std::size_t count, const At& at, const Vec3& reference) {
     // Every nearest point lies within `reach` of the cube...
     const double reach = std::min(farthestCorner(centre_, half_, reference), cap_) * (1 + kPad) + 1e-12;
     const double reach2 = reach * reach;
@@ -62,7 +70,7 @@ void BoxNearest::keep(const Candidate* from, std::size_t count, const Vec3& refe
     const double p2 = p.squaredNorm();
     candidates_.reserve(count / 4 + 8);
     for (std::size_t k = 0; k < count; ++k) {
-        const Candidate& c = from[k];
+        const Candidate c = at(k);
         const Vec3 q(c.x - centre_.x(), c.y - centre_.y(), c.z - centre_.z());
         const Vec3 out = (q.cwiseAbs() - Vec3::Constant(half_)).cwiseMax(0.0);
         if (out.squaredNorm() > reach2) continue;
@@ -80,12 +88,7 @@ bool BoxNearest::nearest(const Vec3& x, std::uint32_t& index, double& squaredDis
     double best = std::numeric_limits<double>::infinity();
     const Candidate* found = nullptr;
     for (const Candidate& c : candidates_) {
-        // summed as nanoflann's L2_Simple_Adaptor sums, so the same value
-        const double dx = x.x() - c.x, dy = x.y() - c.y, dz = x.z() - c.z;
-        double d2 = 0;
-        d2 += dx * dx;
-        d2 += dy * dy;
-        d2 += dz * dz;
+        const double d2 = treeSquaredDistance(x, c);  // the tree's value, bit for bit
         if (d2 < best) { best = d2; found = &c; }
     }
     if (!found || !(best < cap_ * cap_)) return false;

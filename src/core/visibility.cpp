@@ -527,6 +527,30 @@ bool ViewHull::seesBruteForce(const Vec3& x) const {
 // ---------------------------------------------------------------------------
 // VisibilityModel
 
+PointCells pointCells(const PointCloud& points, double cell) {
+    if (!(cell > 0) || !std::isfinite(cell)) throw ValueError("pointCells: the cell must be positive");
+    const int n = int(points.size());
+    Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
+    for (const Vec3& p : points) { lo = lo.cwiseMin(p); hi = hi.cwiseMax(p); }
+    PointCells cells;
+    if (n == 0) return cells;
+    if (!((hi - lo).maxCoeff() / cell < double(1 << 20)))
+        throw ValueError("pointCells: the cell is too small for the cloud's extent");
+    std::vector<std::pair<std::uint64_t, int>> keyed(n);
+    for (int i = 0; i < n; ++i) {
+        const auto axis = [&](int k) { return std::uint64_t((points[i][k] - lo[k]) / cell); };
+        keyed[i] = {axis(0) | axis(1) << 21 | axis(2) << 42, i};
+    }
+    std::sort(keyed.begin(), keyed.end());
+    cells.cellOf.resize(n);
+    for (int j = 0; j < n; ++j) {
+        if (j > 0 && keyed[j].first != keyed[j - 1].first) ++cells.count;
+        cells.cellOf[keyed[j].second] = cells.count;
+    }
+    ++cells.count;
+    return cells;
+}
+
 std::vector<int> spatialOrder(const PointCloud& points) {
     const int n = int(points.size());
     Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
@@ -620,7 +644,29 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
 
 VisibilityModel::~VisibilityModel() = default;
 
-ViewHull VisibilityModel::signHull(int v) const {
+ViewHull VisibilityModel::signHull(int v, const PointCells* subset) const {
+    if (subset) {
+        if (subset->cellOf.size() != points_.size()) throw ValueError("signHull: the cells are not of this cloud");
+        // per cell the point nearest C; the visible points come in increasing
+        // index, so the strict test leaves ties to the lowest index
+        std::vector<int> best(std::size_t(subset->count), -1);
+        std::vector<double> bestD2(best.size());
+        for (int i : surfaceVisible_[std::size_t(v)]) {
+            const int c = subset->cellOf[std::size_t(i)];
+            const double d2 = (points_[std::size_t(i)] - views_[v]).squaredNorm();
+            if (best[c] < 0 || d2 < bestD2[c]) { best[c] = i; bestD2[c] = d2; }
+        }
+        best.erase(std::remove(best.begin(), best.end(), -1), best.end());
+        std::sort(best.begin(), best.end());
+        if (best.size() < 4) return signHull(v);  // too few to span a hull: every point
+        PointCloud chosen;
+        chosen.reserve(best.size());
+        for (int i : best) chosen.push_back(points_[std::size_t(i)]);
+        // Nearly every chosen point is a vertex: culling would buy nothing.
+        ViewHull hull(chosen, views_[v], signR_[v], true, false, nullptr, settings_.hull);
+        for (int& i : hull.visible_) i = best[std::size_t(i)];
+        return hull;
+    }
     // A point visible at the sign radius is nearly always visible at the
     // (larger) surface radius too, so the surface hull's visible points are
     // the sign hull's likely vertices and usually its only input (exact

@@ -42,6 +42,8 @@ void validate(const VolumeSettings& s) {
         throw ValueError("resolution must be in 8..4096 (got " + std::to_string(s.resolution) + ")");
     if (!(s.band <= 2.0) || std::isnan(s.band))
         throw ValueError("band must be at most 2 normalized units (<= 0 for the default)");
+    if (!(s.signHullCell <= 0 || (s.signHullCell >= 0.1 && s.signHullCell <= 16)))
+        throw ValueError("sign hull cell must be 0 (every point) or 0.1 .. 16 voxels (< 0 for the default)");
 }
 
 }  // namespace
@@ -107,6 +109,7 @@ struct LeafNearest {
     openvdb::util::NodeMask<3> found;
     std::array<std::uint32_t, 512> index;
     std::array<double, 512> squaredDistance;
+    std::array<Vec3, 512> centre;  ///< the voxel's centre, as the transform gives it
 };
 
 /// False: no voxel of the leaf has a point within `cap`.
@@ -131,9 +134,8 @@ bool nearestInLeaf(const Coord& origin, const PlaneDistance& cloud, const openvd
                 for (int k = 0; k < 4; ++k) {
                     const Coord v = a + Coord(i, j, k);
                     const int n = int(FloatTree::LeafNodeType::coordToOffset(v));
-                    // the voxel's centre exactly as the value loop computes it
-                    if (cube.nearest(world((origin + v).asVec3d()), out.index[n], out.squaredDistance[n]))
-                        out.found.setOn(n);
+                    out.centre[n] = world((origin + v).asVec3d());
+                    if (cube.nearest(out.centre[n], out.index[n], out.squaredDistance[n])) out.found.setOn(n);
                 }
     }
     return true;
@@ -155,8 +157,7 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
         double d = reach;
         const int n = int(v.pos());
         if (nearest.found.isOn(n)) {
-            const openvdb::Vec3d w = transform.indexToWorld(v.getCoord());
-            d = sdf.surfaceDistance().distanceFromNearest(Vec3(w.x(), w.y(), w.z()), nearest.index[n],
+            d = sdf.surfaceDistance().distanceFromNearest(nearest.centre[n], nearest.index[n],
                                                           nearest.squaredDistance[n]);
             if (d < shape.recordNearest) {
                 pending.nearest.recorded.setOn(n);
@@ -183,9 +184,10 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
 /// (as many as threads): each batch's sign hulls are built, asked by every
 /// voxel no earlier view has seen, and freed. A voxel no view sees takes its
 /// hidden value. The same answers as asking all k hulls voxel by voxel.
+/// `subset`: the cells each sign hull takes one point of (null: every point).
 void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<PendingSign>& pending,
-                 const VisibilityModel& visibility, const openvdb::math::Transform& transform,
-                 openvdb::util::NullInterrupter* interrupter) {
+                 const VisibilityModel& visibility, const PointCells* subset,
+                 const openvdb::math::Transform& transform, openvdb::util::NullInterrupter* interrupter) {
     const detail::PhaseScope phase(interrupter, "Sign per voxel");
     std::vector<std::size_t> open;  // leaves with a voxel no view has seen yet
     for (std::size_t l = 0; l < pending.size(); ++l)
@@ -197,21 +199,35 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
         if (interrupter && interrupter->wasInterrupted(100 * first / k)) throw Interrupted();
         const int m = std::min(batch, k - first);
         std::vector<std::optional<ViewHull>> hulls(m);
-        tbb::parallel_for(0, m, [&](int j) { hulls[j].emplace(visibility.signHull(order[first + j])); });
+        tbb::parallel_for(0, m, [&](int j) { hulls[j].emplace(visibility.signHull(order[first + j], subset)); });
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, open.size(), 4), [&](const auto& range) {
             for (std::size_t i = range.begin(); i != range.end(); ++i) {
                 const FloatTree::LeafNodeType& leaf = leaves.leaf(open[i]);
                 PendingSign& p = pending[open[i]];
-                const openvdb::Vec3d a = transform.indexToWorld(leaf.origin());
-                const openvdb::Vec3d b = transform.indexToWorld(leaf.origin() + Coord(7));
+                // the boxes of voxel centres below, padded for rounding
+                auto centre = [&](const Coord& ijk) {
+                    const openvdb::Vec3d w = transform.indexToWorld(ijk);
+                    return Vec3(w.x(), w.y(), w.z());
+                };
                 const Vec3 pad = Vec3::Constant(1e-9);
-                const Vec3 lo = Vec3(a.x(), a.y(), a.z()) - pad, hi = Vec3(b.x(), b.y(), b.z()) + pad;
+                const Vec3 lo = centre(leaf.origin()) - pad, hi = centre(leaf.origin() + Coord(7)) + pad;
                 for (const auto& hull : hulls) {
                     if (p.unseen.isOff()) break;
                     if (hull->hidesBox(lo, hi)) continue;  // no voxel of the leaf is seen from here
+                    // Near the surface a leaf is rarely hidden whole, but its
+                    // deeper 4^3 quarters often are: each is asked once, when
+                    // it first holds an unseen voxel.
+                    unsigned asked = 0, hidden = 0;
                     for (auto on = p.unseen.beginOn(); on; ++on) {
-                        const openvdb::Vec3d w = transform.indexToWorld(leaf.offsetToGlobalCoord(on.pos()));
-                        if (hull->sees(Vec3(w.x(), w.y(), w.z()))) p.unseen.setOff(on.pos());
+                        const openvdb::Index n = on.pos();  // x * 64 + y * 8 + z
+                        const unsigned q = ((n >> 6) & 4) | ((n >> 4) & 2) | ((n >> 2) & 1);
+                        if (!(asked >> q & 1)) {
+                            asked |= 1u << q;
+                            const Coord first = leaf.origin() + Coord(q & 4 ? 4 : 0, q & 2 ? 4 : 0, q & 1 ? 4 : 0);
+                            if (hull->hidesBox(centre(first) - pad, centre(first + Coord(3)) + pad)) hidden |= 1u << q;
+                        }
+                        if (hidden >> q & 1) continue;
+                        if (hull->sees(centre(leaf.offsetToGlobalCoord(n)))) p.unseen.setOff(n);
                     }
                 }
             }
@@ -305,7 +321,13 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
                           [&](std::size_t begin, std::size_t end) {
         for (std::size_t l = begin; l != end; ++l) distanceLeaf(leaves.leaf(l), sdf, *transform, shape, pending[l]);
     });
-    signBySweep(leaves, pending, sdf.visibility(), *transform, interrupter);
+    // The paper's sign keeps every point by default: nothing after it
+    // corrects what a subset's hull sees just under the surface.
+    VolumeSettings used = settings;
+    used.signHullCell = signHullCell(settings, sdf.settings().sign);
+    std::optional<PointCells> subset;
+    if (used.signHullCell > 0) subset = pointCells(sdf.points(), used.signHullCell * shape.voxel);
+    signBySweep(leaves, pending, sdf.visibility(), subset ? &*subset : nullptr, *transform, interrupter);
     BandNearest nearest;
     nearest.within = shape.recordNearest;
     nearest.leaves.reserve(pending.size());
@@ -325,7 +347,7 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     volume.grid = grid;
     volume.surfacePoints = surface;
     volume.cloudPoints = sdf.points();
-    volume.info = describe(sdf, settings, shape.band, solid, tree);
+    volume.info = describe(sdf, used, shape.band, solid, tree);
     writeInfo(volume.info, *grid);
     return volume;
 }
@@ -471,6 +493,7 @@ void forEachStored(Info& i, Visit&& visit) {
     visit("hpr_radius_surface", i.hprRadiusSurface, Key::Required);
     visit("resolution", s.volume.resolution, Key::Required);
     visit("band", s.volume.band, Key::Required);
+    visit("sign_hull_cell", s.volume.signHullCell, Key::Optional);  // since session 14; before: 0
     visit("filtered", s.sdf.filter, Key::Required);
     visit("filter_neighbors", s.sdf.filterSettings.neighbors, Key::Required);
     visit("filter_stddev", s.sdf.filterSettings.stddevMultiplier, Key::Required);
@@ -513,6 +536,8 @@ VolumeInfo readInfo(const openvdb::GridBase& g) {
     i.settings.sdf.sign = SignMode::Hpr;
     // nor did the planes adapt to noise before session 12
     i.settings.sdf.plane.adaptToNoise = false;
+    // nor did the sign hulls take a subset before session 14
+    i.settings.volume.signHullCell = 0;
     forEachStored(i, [&g](const char* key, auto& value, Key presence) {
         if (!fromMeta(g, key, value) && presence == Key::Required)
             throw InputError(std::string("volume metadata '") + key + "' is missing or of the wrong type");

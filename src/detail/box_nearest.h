@@ -58,9 +58,12 @@ private:
         double x, y, z;
         std::uint32_t index;
     };
-    // Appends what of `from` can be the nearest point in this cube, given
-    // that `reference` is a point of the cloud.
-    void keep(const Candidate* from, std::size_t count, const Vec3& reference);
+    // Appends what of at(0) .. at(count - 1) can be the nearest point in
+    // this cube, given that `reference` is a point of the cloud.
+    template <class At>
+    void keep(std::size_t count, const At& at, const Vec3& reference);
+    // |x - c|^2 summed as nanoflann's L2_Simple_Adaptor sums it
+    static double treeSquaredDistance(const Vec3& x, const Candidate& c);
 
     Vec3 centre_;
     double half_ = 0, cap_ = 0;

@@ -10,7 +10,8 @@ each --sign, then judged against the analytic SDF of the eps-model:
   within one voxel of the eps-model's value (numpy);
 - convert's wall time.
 
-usage: sign_study.py CLOUDSDF WORKDIR [--quick] [--json OUT]
+usage: sign_study.py CLOUDSDF WORKDIR [--quick] [--json OUT] [--signs hpr,solid]
+       sign_study.py CLOUDSDF WORKDIR --meshes OBJ... [--per-area N...] [--queries N] [--seed S]
 Needs Debian's python3-numpy, python3-openvdb, python3-open3d.
 """
 import argparse
@@ -265,15 +266,19 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json")
     ap.add_argument("--signs", default="hpr,solid")
-    ap.add_argument("--meshes", nargs="*", help="closed meshes: sample at 300 and 1000 per unit area, eps 0")
+    ap.add_argument("--meshes", nargs="*", help="closed meshes: sample at --per-area, eps 0")
+    ap.add_argument("--per-area", type=int, nargs="+", default=[300, 1000],
+                    help="points per unit area of the normalized mesh {300 1000}")
+    ap.add_argument("--queries", type=int, default=8000, help="random points of the cube judged {8000}")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the cloud and the queries {1}")
     a = ap.parse_args()
     os.makedirs(a.work, exist_ok=True)
     if a.meshes:
         rows = []
         print(f"{'mesh':>8} {'/area':>6} {'points':>7} {'sign':>6} {'inside':>8} {'outside':>8} {'s':>6}")
         for path in a.meshes:
-            for per_area in (300, 1000):
-                for r in measure_mesh(a.exe, a.work, path, per_area, a.signs.split(",")):
+            for per_area in a.per_area:
+                for r in measure_mesh(a.exe, a.work, path, per_area, a.signs.split(","), a.seed, a.queries):
                     rows.append(r)
                     print(f"{r['shape']:>8} {per_area:>6} {r['points']:>7} {r['sign']:>6} {r['sign_inside']:>8.4f} "
                           f"{r['sign_outside']:>8.4f} {r['seconds']:>6.1f}", flush=True)

@@ -267,6 +267,25 @@ def test_adapt_to_noise_is_the_clis_no_noise_adapt():
     assert not fixed["plane_adapt_to_noise"] and fixed["plane_widening"] == 1.0
 
 
+def test_sign_hull_cell_is_the_clis_option_and_is_recorded():
+    rng = np.random.default_rng(6)
+    v = rng.normal(size=(30000, 3))
+    pts = v / np.linalg.norm(v, axis=1, keepdims=True)
+    subset = cloudsdf.convert(pts, resolution=64)
+    exact = cloudsdf.convert(pts, resolution=64, sign_hull_cell=0)
+    assert subset.info()["sign_hull_cell"] == 2.0  # the default with the solid sign
+    assert exact.info()["sign_hull_cell"] == 0.0
+    assert cloudsdf.convert(pts, resolution=64, sign="hpr").info()["sign_hull_cell"] == 0.0
+    # the same solid model: every voxel centre farther than two voxels from
+    # the sphere has the same sign either way
+    x = rng.uniform(-1, 1, size=(20000, 3))
+    far = np.abs(np.linalg.norm(x, axis=1) - subset.info()["scale"]) > 4 / 64
+    a, b = subset.query(x[far]), exact.query(x[far])
+    assert np.array_equal(a < 0, b < 0)
+    with pytest.raises(ValueError, match="sign hull cell"):
+        cloudsdf.convert(pts, resolution=64, sign_hull_cell=0.05)
+
+
 def test_bad_input_raises_python_exceptions(tmp_path):
     pts = fibonacci_sphere(500, 1.0)
     with pytest.raises(ValueError, match="no points"):

@@ -73,16 +73,13 @@ struct Row {
     double cpu = 0;  // user + system seconds of the whole run (all threads)
 };
 
-Row runOnce(const std::string& cloudPath, int resolution, const std::string& outPath,
-            const VisibilitySettings& visibility, SignMode sign) {
+Row runOnce(const std::string& cloudPath, int resolution, const std::string& outPath, const ConvertSettings& base) {
     Row r;
     const auto t0 = Clock::now();
     PointCloud cloud = readCloud(cloudPath);
     const auto t1 = Clock::now();
-    ConvertSettings s;
+    ConvertSettings s = base;
     s.volume.resolution = resolution;
-    s.sdf.visibility = visibility;
-    s.sdf.sign = sign;
     PhaseTimer timer;
     SdfVolume v = convertCloud(cloud, s, &timer);
     const auto t2 = Clock::now();
@@ -229,14 +226,11 @@ int benchAreaPhases(const std::string& vdb, int repeat) {
 
 /// The second table: the stages that start from a .vdb. Every stage
 /// includes reading the volume, as the subcommand does.
-int benchDownstream(const std::string& cloudPath, int repeat, const VisibilitySettings& visibility,
-                    bool areaPhasesOnly) {
+int benchDownstream(const std::string& cloudPath, int repeat, const ConvertSettings& base, bool areaPhasesOnly) {
     const std::string dir = "/tmp/cloudsdf-bench-" + std::to_string(getpid());
     const std::string vdb = dir + ".vdb";
     const auto convert = timeInChild([&] {
-        ConvertSettings s;
-        s.sdf.visibility = visibility;
-        writeVolume(vdb, convertCloud(readCloud(cloudPath), s));
+        writeVolume(vdb, convertCloud(readCloud(cloudPath), base));
     }, 1);
     if (convert.empty()) return 1;
     if (areaPhasesOnly) {
@@ -291,12 +285,12 @@ void sampleMeshTo(const std::string& meshPath, std::size_t count, std::uint64_t 
 /// One table row per resolution: convert `cloudPath` `repeat` times, each in
 /// a child, and print the median run. False when a run failed.
 bool convertRows(const std::string& label, const std::string& cloudPath, const std::vector<int>& resolutions,
-                 int repeat, const VisibilitySettings& visibility, SignMode sign) {
+                 int repeat, const ConvertSettings& base) {
     for (int res : resolutions) {
         std::vector<Row> rows;
         double peakMiB = 0;
         const std::string out = "/tmp/cloudsdf-bench-" + std::to_string(getpid()) + ".vdb";
-        const std::function<Row()> convert = [&] { return runOnce(cloudPath, res, out, visibility, sign); };
+        const std::function<Row()> convert = [&] { return runOnce(cloudPath, res, out, base); };
         for (int k = 0; k < repeat; ++k) {
             Row r;
             Timed usage;
@@ -336,7 +330,8 @@ int main(int argc, char** argv) {
     std::string cloudPath = "../shared/data/corn50/10.ply";
     std::vector<int> resolutions{128, 256, 512};
     int repeat = 3;
-    VisibilitySettings visibility;
+    ConvertSettings settings;
+    VisibilitySettings& visibility = settings.sdf.visibility;
     app.add_option("--cloud", cloudPath, "point cloud to convert")->capture_default_str();
     app.add_option("--resolutions", resolutions, "resolutions to time")->delimiter(',')->capture_default_str();
     app.add_option("--repeat", repeat, "runs per resolution; the median is printed")->capture_default_str();
@@ -345,6 +340,9 @@ int main(int argc, char** argv) {
     std::string sign = signModeName(SdfSettings{}.sign);
     app.add_option("--sign", sign, "vis(x): hpr or solid (the solid column: the solid sign's own phases)")
         ->capture_default_str()->check(CLI::IsMember({"hpr", "solid"}));
+    app.add_option("--sign-hull-cell", settings.volume.signHullCell,
+                   "voxels: the sign hulls take one point per cube of this side (0: every point; -1: convert's default)")
+        ->capture_default_str()->check(CLI::Range(-1.0, 16.0));
     std::vector<std::string> meshes;
     std::size_t meshPoints = 100000;
     std::uint64_t seed = 1;
@@ -363,36 +361,39 @@ int main(int argc, char** argv) {
     app.add_flag("--skip-downstream", skipDownstream, "time convert only (no sample / mesh / area table)");
     CLI11_PARSE(app, argc, argv);
     cloudsdf::cli::prepareHeap();  // as the cloudsdf command does; each timed child inherits it
-    if (areaPhasesOnly) return benchDownstream(cloudPath, repeat, visibility, true);
+    settings.sdf.sign = parseSignMode(sign);
+    const double hullCell = signHullCell(settings.volume, settings.sdf.sign);
+    if (areaPhasesOnly) return benchDownstream(cloudPath, repeat, settings, true);
 
-    const SignMode signMode = parseSignMode(sign);
     const std::string sampled = "/tmp/cloudsdf-bench-sample-" + std::to_string(getpid()) + ".ply";
     if (scaling) {
-        std::printf("scaling: %s sampled uniformly (seed %llu, noise-free), %d views, sign %s, %u hardware "
-                    "threads, median of %d runs\n", scalingMesh.c_str(), (unsigned long long)seed, visibility.views,
-                    sign.c_str(), std::thread::hardware_concurrency(), repeat);
+        std::printf("scaling: %s sampled uniformly (seed %llu, noise-free), %d views, sign %s, sign hull cell %g "
+                    "voxels, %u hardware threads, median of %d runs\n", scalingMesh.c_str(), (unsigned long long)seed,
+                    visibility.views, sign.c_str(), hullCell, std::thread::hardware_concurrency(),
+                    repeat);
         printHeader();
         for (std::size_t n : scalingPoints) {
             sampleMeshTo(scalingMesh, n, seed, sampled);
-            const bool ok = convertRows(std::to_string(n), sampled, resolutions, repeat, visibility, signMode);
+            const bool ok = convertRows(std::to_string(n), sampled, resolutions, repeat, settings);
             std::remove(sampled.c_str());
             if (!ok) return 1;
         }
         return 0;
     }
 
-    std::printf("cloud %s, %d views, eps 0.02, sign %s, gamma sign %.2f, gamma surface %.2f, %u hardware threads, "
-                "median of %d runs\n", cloudPath.c_str(), visibility.views, sign.c_str(), visibility.gammaSign,
-                visibility.gammaSurface, std::thread::hardware_concurrency(), repeat);
+    std::printf("cloud %s, %d views, eps 0.02, sign %s, gamma sign %.2f, gamma surface %.2f, sign hull cell %g "
+                "voxels, %u hardware threads, median of %d runs\n", cloudPath.c_str(), visibility.views, sign.c_str(),
+                visibility.gammaSign, visibility.gammaSurface, hullCell,
+                std::thread::hardware_concurrency(), repeat);
     printHeader();
-    if (!convertRows(stem(cloudPath), cloudPath, resolutions, repeat, visibility, signMode)) return 1;
+    if (!convertRows(stem(cloudPath), cloudPath, resolutions, repeat, settings)) return 1;
     for (const std::string& mesh : meshes) {
         sampleMeshTo(mesh, meshPoints, seed, sampled);
         const bool ok = convertRows(stem(mesh) + " " + std::to_string(meshPoints / 1000) + "k", sampled,
-                                    resolutions, repeat, visibility, signMode);
+                                    resolutions, repeat, settings);
         std::remove(sampled.c_str());
         if (!ok) return 1;
     }
     std::fflush(stdout);
-    return skipDownstream ? 0 : benchDownstream(cloudPath, repeat, visibility, false);
+    return skipDownstream ? 0 : benchDownstream(cloudPath, repeat, settings, false);
 }

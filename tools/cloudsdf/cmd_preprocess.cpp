@@ -1,6 +1,6 @@
 // cloudsdf preprocess: DeepSDF's preprocess_data.py for point clouds.
 //
-//     cloudsdf preprocess --source scans/ --split train.json --data-dir data/ \
+//     cloudsdf preprocess --source scans/ --split train.json --data-dir data/
 //         [--name corn50] [--jobs N] [--shard i/n | --shard slurm [--shards N]]
 //
 // Writes data/SdfSamples/<dataset>/<class>/<instance>.npz,

@@ -1,7 +1,7 @@
 // cloudsdf sample: DeepSDF training samples (.npz of pos/neg) from a volume.
 //
 //     cloudsdf sample plant.vdb -o plant.npz [--count 500000] [--seed 0]
-//     cloudsdf sample plant.vdb -o plant.npz --rotations 32 \
+//     cloudsdf sample plant.vdb -o plant.npz --rotations 32
 //         --normalization plant_norm.npz --surface plant_surface.ply
 //
 // With --rotations K every output becomes K files <stem>_rotNN<ext>.

@@ -40,6 +40,11 @@ void bindConvert(CLI::App& app, ConvertOptions& o) {
     app.add_option("--band", s.volume.band,
                    "half-width of the active band, normalized units (0: 0.1 + eps + 2 voxels)")
         ->capture_default_str()->check(CLI::Range(0.0, 2.0));
+    app.add_option("--sign-hull-cell", s.volume.signHullCell,
+                   "voxels: each view's sign hull takes one point per cube of this side, the grid's "
+                   "detail instead of every point of a dense cloud (0: every point, the exact eq. 2; "
+                   "-1: 2 with --sign solid, 0 with hpr)")
+        ->capture_default_str()->check(CLI::Range(-1.0, 16.0));
     app.add_option("--filter-neighbors", s.sdf.filterSettings.neighbors,
                    "statistical outlier removal: neighbours averaged")
         ->capture_default_str()->check(CLI::Range(1, 1000));
