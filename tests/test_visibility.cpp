@@ -321,7 +321,7 @@ TEST(PointCells, SameCubeSameCell) {
 
 TEST(VisibilityModel, TheSignHullOfASubsetSeesWhatTheExactOneSeesAndLittleMore) {
     // 60,000 random points on the unit sphere (spacing about 0.014); cubes of
-    // 0.03 keep about a third. The subset's hull lies inside the exact one:
+    // 0.03 keep about a quarter. The subset's hull lies inside the exact one:
     // every query the exact hull sees it sees, and what it sees besides lies
     // just under the surface, between the kept points.
     const PointCloud cloud = test::randomSphere(60000, 0.0, 21);
@@ -348,7 +348,7 @@ TEST(VisibilityModel, TheSignHullOfASubsetSeesWhatTheExactOneSeesAndLittleMore) 
         EXPECT_EQ(lost, 0) << "view " << v;
         EXPECT_GT(hidden, 5000);
         EXPECT_LT(gained, hidden / 500) << "view " << v;  // 5-12 of 18,000 measured
-        EXPECT_LT(deepest, 0.025) << "view " << v;  // 0.011-0.018 measured: about half a cube
+        EXPECT_LT(deepest, 0.025) << "view " << v;  // 0.009-0.018 measured: about half a cube
     }
     const PointCells ofAnother = pointCells(PointCloud(10, Vec3::Zero()), 0.1);
     EXPECT_THROW(model.signHull(0, &ofAnother), ValueError);
