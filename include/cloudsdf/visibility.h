@@ -128,7 +128,7 @@ struct PointCells {
     int count = 0;
 };
 /// @throw ValueError cell not positive, or so small that the cloud spans
-///        more than 2^21 cells along an axis
+///        2^20 cells or more along an axis
 PointCells pointCells(const PointCloud& points, double cell);
 
 /// The indices of `points` in Morton (Z-curve) order over their bounding

@@ -2,6 +2,7 @@
 
 #include "cloudsdf/error.h"
 #include "cloudsdf/normalize.h"
+#include "detail/cell_grid.h"
 #include "detail/lower_hull.h"
 #include "cloudsdf/views.h"
 
@@ -529,25 +530,17 @@ bool ViewHull::seesBruteForce(const Vec3& x) const {
 
 PointCells pointCells(const PointCloud& points, double cell) {
     if (!(cell > 0) || !std::isfinite(cell)) throw ValueError("pointCells: the cell must be positive");
-    const int n = int(points.size());
-    Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
-    for (const Vec3& p : points) { lo = lo.cwiseMin(p); hi = hi.cwiseMax(p); }
     PointCells cells;
-    if (n == 0) return cells;
+    if (points.empty()) return cells;
+    Vec3 lo = points[0], hi = points[0];
+    for (const Vec3& p : points) { lo = lo.cwiseMin(p); hi = hi.cwiseMax(p); }
+    // CellGrid would coarsen a cell this small; a caller asked for this one
     if (!((hi - lo).maxCoeff() / cell < double(1 << 20)))
         throw ValueError("pointCells: the cell is too small for the cloud's extent");
-    std::vector<std::pair<std::uint64_t, int>> keyed(n);
-    for (int i = 0; i < n; ++i) {
-        const auto axis = [&](int k) { return std::uint64_t((points[i][k] - lo[k]) / cell); };
-        keyed[i] = {axis(0) | axis(1) << 21 | axis(2) << 42, i};
-    }
-    std::sort(keyed.begin(), keyed.end());
-    cells.cellOf.resize(n);
-    for (int j = 0; j < n; ++j) {
-        if (j > 0 && keyed[j].first != keyed[j - 1].first) ++cells.count;
-        cells.cellOf[keyed[j].second] = cells.count;
-    }
-    ++cells.count;
+    const detail::CellGrid grid(points, cell);
+    cells.cellOf.resize(points.size());
+    grid.forEachPoint([&](std::size_t c, std::uint32_t i) { cells.cellOf[i] = int(c); });
+    cells.count = int(grid.cellCount());
     return cells;
 }
 

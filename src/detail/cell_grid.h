@@ -1,7 +1,8 @@
 #pragma once
 // Private to the library: a uniform grid over points for short-reach
 // searches (the points within about a cell of a query). Used by the leaf
-// area counted from the points and by the sheet normals of measure.cpp.
+// area counted from the points, by the sheet normals of measure.cpp, and
+// for the cubes the sign hulls take one point of (visibility.cpp).
 #include "cloudsdf/cloud.h"
 
 #include <algorithm>
@@ -31,6 +32,16 @@ public:
             out.emplace_back(i, d2);
             return true;
         });
+    }
+    /// The cell's side (the one asked for, unless the packing coarsened it).
+    double cell() const { return cell_; }
+    /// The occupied cells, numbered 0 .. cellCount() - 1 in key order.
+    std::size_t cellCount() const { return keys_.size(); }
+    /// Calls f(cell number, index into the points given) for every point,
+    /// cell by cell.
+    template <class F> void forEachPoint(F&& f) const {
+        for (std::size_t c = 0; c < keys_.size(); ++c)
+            for (std::uint32_t k = start_[c]; k < start_[c + 1]; ++k) f(c, index_[k]);
     }
     /// Whether any point lies closer than `radius`.
     bool anyWithin(const Vec3& x, double radius) const {
