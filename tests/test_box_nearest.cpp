@@ -1,7 +1,8 @@
 // The distance pass's cube search (src/detail/box_nearest.h) against brute
 // force: the same squared distance, bit for bit, for every query in a cube
 // whose nearest point lies within the cap, and "none" exactly where it does
-// not; and far fewer candidates than the points within reach.
+// not; a row of voxels asked at once the same as one by one; and far fewer
+// candidates than the points within reach.
 #include "detail/box_nearest.h"
 
 #include "random_clouds.h"
@@ -34,7 +35,7 @@ double bruteNearest(const PointCloud& points, const Vec3& x) {
 }
 
 struct Tally {
-    int found = 0, beyond = 0;
+    int found = 0, beyond = 0, rows = 0;  // rows: nearestAlongZ answers compared
 };
 
 // Cubes of half side 3.5 voxels at random places, their eight 1.5-voxel
@@ -52,6 +53,28 @@ Tally checkCubes(const PointCloud& points, double voxel, double cap, int cubes, 
             const Vec3 offset(k & 4 ? 2 : -2, k & 2 ? 2 : -2, k & 1 ? 2 : -2);
             const Vec3 sub = centre + voxel * offset;
             const detail::BoxNearest cube(leaf, sub, 1.5 * voxel);
+            // the rows along z: nearestAlongZ gives nearest()'s answers; a
+            // row whose points do not share x and y (the last) takes the
+            // per-point path and must agree too
+            for (int row = 0; row < 16 + 1; ++row) {
+                Vec3 x[4];
+                for (int z = 0; z < 4; ++z)
+                    x[z] = row < 16 ? Vec3(sub + voxel * Vec3(row / 4 - 1.5, row % 4 - 1.5, z - 1.5))
+                                    : Vec3(sub + 1.5 * voxel * Vec3(inside(rng), inside(rng), inside(rng)));
+                std::uint32_t index[4] = {};
+                double d2[4] = {};
+                const unsigned found = cube.nearestAlongZ(x, index, d2);
+                for (int z = 0; z < 4; ++z) {
+                    std::uint32_t i1 = 0;
+                    double e1 = -1;
+                    const bool f1 = cube.nearest(x[z], i1, e1);
+                    EXPECT_EQ(bool(found & (1u << z)), f1) << "row " << row << " z " << z;
+                    if (!f1 || !(found & (1u << z))) continue;
+                    EXPECT_EQ(index[z], i1);
+                    EXPECT_EQ(d2[z], e1);
+                    ++t.rows;
+                }
+            }
             for (int q = 0; q < 64 + 16; ++q) {
                 const Vec3 x = q < 64 ? Vec3(sub + voxel * Vec3(q / 16 - 1.5, (q / 4) % 4 - 1.5, q % 4 - 1.5))
                                       : Vec3(sub + 1.5 * voxel * Vec3(inside(rng), inside(rng), inside(rng)));
@@ -84,6 +107,7 @@ TEST(BoxNearest, MatchesBruteForceOnRandomSpheresAndTori) {
         const Tally t = checkCubes(sphere, voxel, 0.16, 40, 1);
         EXPECT_GT(t.found, 500);   // both kinds of answer were asked for
         EXPECT_GT(t.beyond, 500);
+        EXPECT_GT(t.rows, 500);
     }
     const Tally t = checkCubes(test::randomTorus(12000, 0.7, 0.2, 3), 2.0 / 64, 0.3, 30, 2);
     EXPECT_GT(t.found, 500);

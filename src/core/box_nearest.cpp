@@ -97,4 +97,44 @@ bool BoxNearest::nearest(const Vec3& x, std::uint32_t& index, double& squaredDis
     return true;
 }
 
+unsigned BoxNearest::nearestAlongZ(const Vec3 (&x)[kRow], std::uint32_t (&index)[kRow],
+                                   double (&squaredDistance)[kRow]) const {
+    unsigned found = 0;
+    for (int r = 1; r < kRow; ++r)
+        if (x[r].x() != x[0].x() || x[r].y() != x[0].y()) {  // not a row (a rotated transform)
+            for (int q = 0; q < kRow; ++q)
+                if (nearest(x[q], index[q], squaredDistance[q])) found |= 1u << q;
+            return found;
+        }
+    double best[kRow], z[kRow];
+    std::int64_t nearestOf[kRow];  // as wide as a double: the compare's mask selects it
+    for (int r = 0; r < kRow; ++r) {
+        best[r] = std::numeric_limits<double>::infinity();
+        z[r] = x[r].z();
+        nearestOf[r] = -1;
+    }
+    const double x0 = x[0].x(), y0 = x[0].y();
+    const std::int64_t count = std::int64_t(candidates_.size());
+    for (std::int64_t k = 0; k < count; ++k) {
+        const Candidate& c = candidates_[std::size_t(k)];
+        // ((0 + dx^2) + dy^2) + dz^2, treeSquaredDistance's sum, bit for bit
+        const double dx = x0 - c.x, dy = y0 - c.y;
+        const double xy = dx * dx + dy * dy;
+        for (int r = 0; r < kRow; ++r) {  // branch-free: the compiler keeps the row in vector registers
+            const double dz = z[r] - c.z;
+            const double d2 = xy + dz * dz;
+            const bool nearer = d2 < best[r];
+            best[r] = nearer ? d2 : best[r];
+            nearestOf[r] = nearer ? k : nearestOf[r];
+        }
+    }
+    for (int r = 0; r < kRow; ++r) {
+        if (nearestOf[r] < 0 || !(best[r] < cap_ * cap_)) continue;
+        index[r] = candidates_[std::size_t(nearestOf[r])].index;
+        squaredDistance[r] = best[r];
+        found |= 1u << r;
+    }
+    return found;
+}
+
 }  // namespace cloudsdf::detail

@@ -129,14 +129,23 @@ bool nearestInLeaf(const Coord& origin, const PlaneDistance& cloud, const openvd
         const Coord a(c4 & 4 ? 4 : 0, c4 & 2 ? 4 : 0, c4 & 1 ? 4 : 0);
         const detail::BoxNearest cube(leaf, world(o + a.asVec3d() + openvdb::Vec3d(1.5)), 1.5 * voxel);
         if (cube.empty()) continue;
+        static_assert(detail::BoxNearest::kRow == 4, "a row is the cube's side");
         for (int i = 0; i < 4; ++i)
-            for (int j = 0; j < 4; ++j)
-                for (int k = 0; k < 4; ++k) {
-                    const Coord v = a + Coord(i, j, k);
-                    const int n = int(FloatTree::LeafNodeType::coordToOffset(v));
-                    out.centre[n] = world((origin + v).asVec3d());
-                    if (cube.nearest(out.centre[n], out.index[n], out.squaredDistance[n])) out.found.setOn(n);
-                }
+            for (int j = 0; j < 4; ++j) {
+                // the cube's row along z: z is the last index of a leaf's offsets
+                const int n0 = int(FloatTree::LeafNodeType::coordToOffset(a + Coord(i, j, 0)));
+                Vec3 centre[4];
+                std::uint32_t index[4];
+                double squaredDistance[4];
+                for (int k = 0; k < 4; ++k) centre[k] = out.centre[n0 + k] = world((origin + a + Coord(i, j, k)).asVec3d());
+                const unsigned found = cube.nearestAlongZ(centre, index, squaredDistance);
+                for (int k = 0; k < 4; ++k)
+                    if (found & (1u << k)) {
+                        out.index[n0 + k] = index[k];
+                        out.squaredDistance[n0 + k] = squaredDistance[k];
+                        out.found.setOn(n0 + k);
+                    }
+            }
     }
     return true;
 }

@@ -48,6 +48,12 @@ public:
     /// x's nearest point (x inside the cube): its index and squared
     /// distance. False where every point lies at least `cap` from x.
     bool nearest(const Vec3& x, std::uint32_t& index, double& squaredDistance) const;
+    /// nearest() for a row of kRow points of the cube that share x and y
+    /// (voxels along z): the same answers, each candidate's x-y part summed
+    /// once for the row. Bit r of the result: x[r] has a nearest point.
+    static constexpr int kRow = 4;
+    unsigned nearestAlongZ(const Vec3 (&x)[kRow], std::uint32_t (&index)[kRow],
+                           double (&squaredDistance)[kRow]) const;
     /// No point can be nearer than `cap` to any x in the cube.
     bool empty() const { return candidates_.empty(); }
     /// How many points the cube keeps as candidates.
