@@ -15,7 +15,8 @@
 // cube's width around, whatever the distance. A child cube takes its
 // candidates from its parent's, with the same two tests, so a leaf of 8^3
 // voxels is searched once in the tree and its eight 4^3 cubes from the
-// survivors; each voxel then scans a few dozen points (volume.cpp).
+// survivors; each voxel then scans a few dozen points (volume.cpp), a row
+// of four voxels along z at once (nearestAlongZ).
 //
 // Exact: the candidates always include the nearest point of every x in the
 // cube whose nearest lies within `cap`, and nearest() compares the same
