@@ -33,8 +33,6 @@ public:
             return true;
         });
     }
-    /// The cell's side (the one asked for, unless the packing coarsened it).
-    double cell() const { return cell_; }
     /// The occupied cells, numbered 0 .. cellCount() - 1 in key order.
     std::size_t cellCount() const { return keys_.size(); }
     /// Calls f(cell number, index into the points given) for every point,
