@@ -233,4 +233,93 @@ TEST(SolidSign, BandNearestFindsEachRecordedVoxelsPoint) {
     for (int o : offsets) EXPECT_EQ(leaf.at(o), next++) << "offset " << o;
     for (int o : {1, 62, 66, 199, 201, 510})
         EXPECT_EQ(leaf.at(o), std::numeric_limits<std::uint32_t>::max()) << "offset " << o;
+    // and the k nearest kept per voxel (k = 3 here), by the same rank
+    for (int o : offsets) {
+        leaf.searched.setOn(openvdb::Index(o));
+        for (std::uint32_t i = 0; i < 3; ++i) leaf.neighbours.push_back(std::uint32_t(o) * 10 + i);
+    }
+    for (int o : offsets) {
+        const std::uint32_t* k = leaf.neighboursAt(o, 3);
+        ASSERT_NE(k, nullptr) << "offset " << o;
+        for (std::uint32_t i = 0; i < 3; ++i) EXPECT_EQ(k[i], std::uint32_t(o) * 10 + i) << "offset " << o;
+    }
+    for (int o : {1, 62, 66, 199, 201, 510}) EXPECT_EQ(leaf.neighboursAt(o, 3), nullptr) << "offset " << o;
+}
+
+TEST(SolidSign, KeptNeighboursGiveTheSameSignAsSearching) {
+    // The distance pass keeps the k nearest points its plane blend searched
+    // for the voxels in the wall; correction 2 weighs them instead of
+    // searching again. Kept or searched, the corrected band must be the same
+    // bit for bit: the same points, the same squared distances.
+    const PointCloud cloud = randomSphere(1500, 0.0, 7);  // sparse: the wall corrects voxels
+    ConvertSettings s;
+    s.volume.resolution = 64;
+    s.sdf.queryMargin = 0.5;
+    s.sdf.sign = SignMode::Hpr;
+    const CloudSdf hpr(cloud, s.sdf);
+    const SdfVolume band = buildVolume(hpr, s.volume);  // vis(x) only: the input of the correction
+    s.sdf.sign = SignMode::Solid;
+    const CloudSdf solid(cloud, s.sdf);
+    const PlaneDistance& plane = solid.surfaceDistance().plane();
+    const auto& xform = band.grid->transform();
+    const double eps = solid.settings().eps;
+    const double reach = solidNeighboursReach(eps, xform.voxelSize()[0], plane.spacing());
+
+    // what the distance pass keeps, voxel by voxel (volume.cpp, distanceLeaf)
+    BandNearest kept;
+    kept.neighboursWithin = reach;
+    kept.neighbourCount = std::size_t(plane.settings().queryNeighbors);
+    std::size_t keptVoxels = 0, blendSearches = 0;
+    for (auto leaf = band.grid->tree().cbeginLeaf(); leaf; ++leaf) {
+        BandNearest::Leaf l;
+        l.origin = leaf->origin();
+        for (auto v = leaf->cbeginValueAll(); v; ++v) {
+            const openvdb::Vec3d w = xform.indexToWorld(v.getCoord());
+            const Vec3 x(w.x(), w.y(), w.z());
+            std::uint32_t idx[32];
+            double d2[32];
+            const std::size_t found = plane.nearest(x, kept.neighbourCount, idx, d2);
+            // the blend reports the same search where it makes one
+            PlaneDistance::Neighbours searched;
+            plane.distanceFromNearest(x, idx[0], d2[0], &searched);
+            if (searched.count > 0) {
+                ++blendSearches;
+                ASSERT_EQ(searched.count, found);
+                for (std::size_t i = 0; i < found; ++i) ASSERT_EQ(searched.index[i], idx[i]);
+            }
+            if (std::abs(double(v.getValue()) + eps) >= reach || found != kept.neighbourCount) continue;
+            l.searched.setOn(v.pos());
+            l.neighbours.insert(l.neighbours.end(), idx, idx + found);
+            ++keptVoxels;
+        }
+        kept.leaves.push_back(std::move(l));
+    }
+    ASSERT_GT(keptVoxels, 1000u);
+    ASSERT_GT(blendSearches, 1000u);
+    const double width = band.info.settings.volume.band;
+
+    openvdb::FloatTree searchedTree(band.grid->tree()), keptTree(band.grid->tree());
+    const SolidSignStats a = makeClosedPartsSolid(searchedTree, xform, solid, width, nullptr);
+    const SolidSignStats b = makeClosedPartsSolid(keptTree, xform, solid, width, &kept);
+    ASSERT_GT(a.wallVoxelsChanged, 0u) << "the wall must have work to do, or this compares nothing";
+    EXPECT_EQ(a.wallVoxelsChanged, b.wallVoxelsChanged);
+    EXPECT_EQ(a.closedPoints, b.closedPoints);
+    EXPECT_EQ(a.enclosedVoxels, b.enclosedVoxels);
+    EXPECT_TRUE(searchedTree.hasSameTopology(keptTree));
+    std::size_t differ = 0;
+    for (auto v = searchedTree.cbeginValueAll(); v; ++v)
+        if (keptTree.getValue(v.getCoord()) != *v) ++differ;
+    EXPECT_EQ(differ, 0u);
+
+    // and the kept points are what it weighs: others give other signs
+    BandNearest wrong = kept;
+    for (BandNearest::Leaf& l : wrong.leaves)
+        for (std::size_t i = 0; i < l.neighbours.size(); ++i)
+            l.neighbours[i] = std::uint32_t((l.neighbours[i] * 7919u + 13u) % plane.points().size());
+    openvdb::FloatTree wrongTree(band.grid->tree());
+    makeClosedPartsSolid(wrongTree, xform, solid, width, &wrong);
+    std::size_t moved = 0;
+    for (auto v = searchedTree.cbeginValueAll(); v; ++v)
+        if (wrongTree.getValue(v.getCoord()) != *v) ++moved;
+    EXPECT_GT(moved, 0u);
 }

@@ -70,10 +70,18 @@ public:
     double operator()(const Vec3& x, double& nearest, std::uint32_t* nearestIndex = nullptr) const;
     /// eq. (3): distance to the nearest point. `bound` and `nearestIndex` as above.
     double pointDistance(const Vec3& x, double bound = 0, std::uint32_t* nearestIndex = nullptr) const;
+    /// The k nearest points a blend searched, as nearest() gives them.
+    struct Neighbours {
+        std::uint32_t index[32];
+        std::size_t count = 0;  ///< 0: no search (x lies beyond the blend)
+    };
     /// The blended distance of x whose nearest point (eq. (3)) is already
     /// known: its index and squared distance, exactly as the tree gives them.
     /// operator()(x, nearest, nearestIndex) is this after a tree search.
-    double distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance) const;
+    /// `searched`, when given, receives the settings().queryNeighbors nearest
+    /// points the blend found (nearest(x, k, ...)'s answer), or count 0.
+    double distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance,
+                               Neighbours* searched = nullptr) const;
     /// Appends the index of every point closer than `radius` to x (the
     /// tree's order: deterministic, not sorted).
     void pointsWithin(const Vec3& x, double radius, std::vector<std::uint32_t>& index) const;
@@ -124,8 +132,10 @@ public:
         return nearest = plane_->pointDistance(x, nearest, nearestIndex);
     }
     /// operator()(x, ...) of x whose nearest point and its squared distance
-    /// are already known (PlaneDistance::distanceFromNearest).
-    double distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance) const;
+    /// are already known (PlaneDistance::distanceFromNearest; `searched`
+    /// count 0 in point mode).
+    double distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance,
+                               PlaneDistance::Neighbours* searched = nullptr) const;
     /// eq. (3) whatever the mode: 1-Lipschitz, for conservative culling
     /// (dist(x) >= pointDistance(x) - cover * h, and equal beyond blendEnd * h).
     double pointDistance(const Vec3& x) const { return plane_->pointDistance(x); }

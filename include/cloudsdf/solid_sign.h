@@ -61,10 +61,18 @@ double solidWall(double eps, double voxel, const std::vector<double>& spacing);
 /// normalized units.
 double solidNearestReach(double eps, double voxel, const std::vector<double>& spacing);
 
-/// The nearest surface point of the band's voxels with dist < within, as
-/// the distance pass found them: correction 3 asks it of every seen voxel
-/// near the surface, and searching again cost a third of the solid sign
-/// (docs/performance.md, Session 10).
+/// Below this dist(x) the solid sign weighs a voxel's k nearest surface
+/// points (correction 2: the wall, with a hair of margin for the float the
+/// voxel stores), normalized units.
+double solidNeighboursReach(double eps, double voxel, const std::vector<double>& spacing);
+
+/// What the distance pass found of the band's voxels near the surface, so
+/// that the solid sign need not search again: the nearest surface point of
+/// the voxels with dist < within (correction 3 asks it of every seen voxel
+/// near the surface; searching again cost a third of the solid sign,
+/// docs/performance.md, Session 10), and the k nearest of the voxels with
+/// dist < neighboursWithin where the plane blend searched them (correction
+/// 2 weighs them; searching again cost a third of it again, Session 16).
 struct BandNearest {
     /// One leaf's voxels: which are recorded, and their nearest points'
     /// indices into CloudSdf::surfacePoints(), in offset order.
@@ -72,11 +80,21 @@ struct BandNearest {
         openvdb::Coord origin;
         openvdb::util::NodeMask<3> recorded;
         std::vector<std::uint32_t> nearest;
+        /// the voxels whose k nearest are kept, and those k per voxel
+        /// (BandNearest::neighbourCount each, nearest first), in offset order
+        openvdb::util::NodeMask<3> searched;
+        std::vector<std::uint32_t> neighbours;
         /// voxel `offset`'s nearest point, or UINT32_MAX where not recorded
         std::uint32_t at(int offset) const;
+        /// voxel `offset`'s k nearest points, or null where not kept
+        const std::uint32_t* neighboursAt(int offset, std::size_t count) const;
     };
-    double within = 0;         ///< normalized units
-    std::vector<Leaf> leaves;  ///< one per leaf of the band, in any order
+    double within = 0;            ///< normalized units
+    double neighboursWithin = 0;  ///< normalized units (0: none kept)
+    /// k of every kept set: PlaneDistance::settings().queryNeighbors, or
+    /// fewer where the surface has fewer points
+    std::size_t neighbourCount = 0;
+    std::vector<Leaf> leaves;     ///< one per leaf of the band, in any order
 };
 
 /// Corrects the sign of a sampled band in place (see above).

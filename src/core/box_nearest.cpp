@@ -1,5 +1,7 @@
 #include "detail/box_nearest.h"
 
+#include "detail/point_tree.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -53,12 +55,7 @@ BoxNearest::BoxNearest(const BoxNearest& parent, const Vec3& centre, double half
 }
 
 double BoxNearest::treeSquaredDistance(const Vec3& x, const Candidate& c) {
-    const double dx = x.x() - c.x, dy = x.y() - c.y, dz = x.z() - c.z;
-    double d2 = 0;
-    d2 += dx * dx;
-    d2 += dy * dy;
-    d2 += dz * dz;
-    return d2;
+    return detail::treeSquaredDistance(x, c.x, c.y, c.z);
 }
 
 template <class At>

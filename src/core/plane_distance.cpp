@@ -285,9 +285,12 @@ double PlaneDistance::operator()(const Vec3& x, double& nearest, std::uint32_t* 
     return distanceFromNearest(x, i, d2);
 }
 
-double PlaneDistance::distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance) const {
+double PlaneDistance::distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance,
+                                          Neighbours* searched) const {
+    static_assert(sizeof(Neighbours::index) / sizeof(std::uint32_t) == kMaxQuery, "room for the widest query");
     const Impl& m = *impl_;
     const PlaneDistanceSettings& ps = m.settings;
+    if (searched) searched->count = 0;
     std::uint32_t idx[kMaxQuery];
     double d2[kMaxQuery];
     idx[0] = nearestIndex;
@@ -298,6 +301,10 @@ double PlaneDistance::distanceFromNearest(const Vec3& x, std::uint32_t nearestIn
     const double end = ps.blendEnd * h;
     if (d0 >= end) return d0;
     const std::size_t found = m.tree.nearest(x, std::size_t(ps.queryNeighbors), idx, d2);
+    if (searched) {
+        std::copy(idx, idx + found, searched->index);
+        searched->count = found;
+    }
     const Vec3& n0 = m.normals[idx[0]];
     if (!(n0.squaredNorm() > 0)) return d0;
     const Vec3& p0 = m.tree.points()[idx[0]];
@@ -343,9 +350,11 @@ double PlaneDistance::noise() const { return impl_->noise; }
 double PlaneDistance::noiseKurtosis() const { return impl_->kurtosis; }
 double PlaneDistance::widening() const { return impl_->widen; }
 
-double SurfaceDistance::distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance) const {
-    return mode_ == DistanceMode::Plane ? plane_->distanceFromNearest(x, nearestIndex, squaredDistance)
-                                        : std::sqrt(squaredDistance);
+double SurfaceDistance::distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance,
+                                            PlaneDistance::Neighbours* searched) const {
+    if (mode_ == DistanceMode::Plane) return plane_->distanceFromNearest(x, nearestIndex, squaredDistance, searched);
+    if (searched) searched->count = 0;
+    return std::sqrt(squaredDistance);
 }
 
 SurfaceDistance::SurfaceDistance(const PointCloud& points, DistanceMode mode,

@@ -176,15 +176,35 @@ std::size_t windVoxels(const std::vector<Leaf*>& leaves, const std::vector<const
 
 }  // namespace
 
-std::uint32_t BandNearest::Leaf::at(int offset) const {
-    if (!recorded.isOn(openvdb::Index(offset))) return kNoPoint;
-    // the rank of `offset` among the recorded voxels: the set bits below it
+namespace {
+
+// The rank of `offset` among the voxels a mask holds: its set bits below it.
+std::size_t rankIn(const openvdb::util::NodeMask<3>& mask, int offset) {
     using Word = openvdb::Index64;
     const int word = offset >> 6;
     std::size_t rank = 0;
-    for (int w = 0; w < word; ++w) rank += std::size_t(__builtin_popcountll(recorded.getWord<Word>(openvdb::Index(w))));
-    rank += std::size_t(__builtin_popcountll(recorded.getWord<Word>(openvdb::Index(word)) & ((Word(1) << (offset & 63)) - 1)));
-    return nearest[rank];
+    for (int w = 0; w < word; ++w) rank += std::size_t(__builtin_popcountll(mask.getWord<Word>(openvdb::Index(w))));
+    rank += std::size_t(__builtin_popcountll(mask.getWord<Word>(openvdb::Index(word)) & ((Word(1) << (offset & 63)) - 1)));
+    return rank;
+}
+
+}  // namespace
+
+std::uint32_t BandNearest::Leaf::at(int offset) const {
+    if (!recorded.isOn(openvdb::Index(offset))) return kNoPoint;
+    return nearest[rankIn(recorded, offset)];
+}
+
+const std::uint32_t* BandNearest::Leaf::neighboursAt(int offset, std::size_t count) const {
+    if (!searched.isOn(openvdb::Index(offset))) return nullptr;
+    return neighbours.data() + rankIn(searched, offset) * count;
+}
+
+double solidNeighboursReach(double eps, double voxel, const std::vector<double>& spacing) {
+    // correction 2 takes dist from the stored float, |f + eps|, a few float
+    // ulps from the double the distance pass had; a voxel it asks that was
+    // not kept is searched again (the same answer)
+    return solidWall(eps, voxel, spacing) * (1 + 1e-6) + 1e-9;
 }
 
 double solidNearestReach(double eps, double voxel, const std::vector<double>& spacing) {
@@ -219,7 +239,7 @@ SolidSignStats makeClosedPartsSolid(FloatTree& tree, const openvdb::math::Transf
     std::sort(leaves.begin(), leaves.end(), [](const Leaf* a, const Leaf* b) { return a->origin() < b->origin(); });
     // the distance pass's nearest points, leaf by leaf (null where none)
     std::vector<const BandNearest::Leaf*> recorded(leaves.size(), nullptr);
-    if (nearest && nearest->within >= kWindingReach * wall) {
+    if (nearest) {
         std::vector<const BandNearest::Leaf*> byOrigin;
         for (const BandNearest::Leaf& l : nearest->leaves) byOrigin.push_back(&l);
         std::sort(byOrigin.begin(), byOrigin.end(),
@@ -283,6 +303,9 @@ SolidSignStats makeClosedPartsSolid(FloatTree& tree, const openvdb::math::Transf
     const std::vector<double>& spacing = plane.spacing();
     const int k = plane.settings().queryNeighbors;
     const double width = plane.settings().weightWidth;
+    // the distance pass's k nearest, where it kept them for these voxels
+    const std::size_t kept = std::min(std::size_t(k), surface.size());
+    const bool reuse = nearest && nearest->neighbourCount == kept && kept > 0;
     std::vector<std::size_t> changed(leaves.size(), 0);
     if (stats.closedPoints > 0)
         parallelPhase(interrupter, "Closed parts: sign under the surface", leaves.size(), 8,
@@ -297,7 +320,19 @@ SolidSignStats makeClosedPartsSolid(FloatTree& tree, const openvdb::math::Transf
                     if (!(d < wall)) continue;
                     const openvdb::Vec3d w = xform.indexToWorld(it.getCoord());
                     const Vec3 x(w.x(), w.y(), w.z());
-                    const std::size_t found = plane.nearest(x, std::size_t(k), idx, d2);
+                    const std::uint32_t* known =
+                        reuse && recorded[n] ? recorded[n]->neighboursAt(int(it.pos()), kept) : nullptr;
+                    std::size_t found = kept;
+                    if (known) {
+                        // the same points and squared distances as the search below
+                        for (std::size_t i = 0; i < kept; ++i) {
+                            idx[i] = known[i];
+                            const Vec3& p = surface[known[i]];
+                            d2[i] = treeSquaredDistance(x, p.x(), p.y(), p.z());
+                        }
+                    } else {
+                        found = plane.nearest(x, std::size_t(k), idx, d2);
+                    }
                     if (found == 0 || !closed[idx[0]]) continue;
                     const Vec3& p0 = surface[idx[0]];
                     const Vec3& n0 = outward[idx[0]];
@@ -325,6 +360,7 @@ SolidSignStats makeClosedPartsSolid(FloatTree& tree, const openvdb::math::Transf
 
     // 4. Voxels under a closed part that HPR still calls seen: the winding
     // number of the oriented surface points decides.
+    if (!(nearest && nearest->within >= kWindingReach * wall)) recorded.assign(leaves.size(), nullptr);
     stats.windingVoxelsChanged =
         windVoxels(leaves, recorded, xform, sdf, outward, closed, wall, fBand, interrupter);
 

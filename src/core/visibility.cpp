@@ -611,8 +611,11 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
     tbb::parallel_for(0, k, [&](int v) {
         if (interrupter && interrupter->wasInterrupted(100 * finished / k)) return;
         const Vec3& c = views_[v];
-        double far = 0;
-        for (const Vec3& p : points) far = std::max(far, (p - c).norm());
+        // the largest squared distance, then one root: sqrt is monotone and
+        // correctly rounded, so the same number as the largest root
+        double far2 = 0;
+        for (const Vec3& p : points) far2 = std::max(far2, (p - c).squaredNorm());
+        const double far = std::sqrt(far2);
         surfaceR[v] = far * std::pow(10.0, s.gammaSurface);
         surfaceVisible_[v] =
             ViewHull(points, c, surfaceR[v], false, true, nullptr, s.hull, &spatialOrder_).visibleIndices();

@@ -25,7 +25,6 @@
 #include <cstdio>
 #include <fstream>
 #include <optional>
-#include <sstream>
 
 namespace cloudsdf {
 
@@ -79,6 +78,8 @@ struct BandShape {
     double band = 0;   ///< |f| < band is active
     double reach = 0;  ///< band + eps: dist beyond it leaves a voxel inactive
     double recordNearest = 0;  ///< dist below it: the voxel's nearest point is kept (BandNearest)
+    double recordNeighbours = 0;  ///< dist below it: the k nearest the blend searched are kept
+    std::size_t neighbourCount = 0;  ///< k of each kept set (0: none kept)
 };
 
 /// What a leaf's voxels hold while the views are swept. Where dist < reach
@@ -162,15 +163,21 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
     if (!nearestInLeaf(leaf.origin(), sdf.surfaceDistance().plane(), transform, shape.voxel,
                        reach + sdf.distanceSlack(), nearest))
         return;
+    PlaneDistance::Neighbours searched;
     for (auto v = leaf.beginValueAll(); v; ++v) {
         double d = reach;
         const int n = int(v.pos());
         if (nearest.found.isOn(n)) {
             d = sdf.surfaceDistance().distanceFromNearest(nearest.centre[n], nearest.index[n],
-                                                          nearest.squaredDistance[n]);
+                                                          nearest.squaredDistance[n], &searched);
             if (d < shape.recordNearest) {
                 pending.nearest.recorded.setOn(n);
                 pending.nearest.nearest.push_back(nearest.index[n]);
+            }
+            if (d < shape.recordNeighbours && searched.count > 0 && searched.count == shape.neighbourCount) {
+                pending.nearest.searched.setOn(n);
+                pending.nearest.neighbours.insert(pending.nearest.neighbours.end(), searched.index,
+                                                  searched.index + searched.count);
             }
         }
         if (d >= reach) {  // |f| >= band whatever the sign
@@ -305,9 +312,15 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
         throw ValueError("band must be at least one voxel (" + std::to_string(shape.voxel) + ")");
     // A voxel can be active only if dist(x) - eps < band, i.e. dist < reach.
     shape.reach = shape.band + shape.eps;
-    if (sdf.settings().sign == SignMode::Solid)
-        shape.recordNearest = solidNearestReach(shape.eps, shape.voxel, sdf.surfaceDistance().plane().spacing());
     const PointCloud& surface = sdf.surfacePoints();
+    if (sdf.settings().sign == SignMode::Solid) {
+        const PlaneDistance& plane = sdf.surfaceDistance().plane();
+        shape.recordNearest = solidNearestReach(shape.eps, shape.voxel, plane.spacing());
+        if (sdf.surfaceDistance().mode() == DistanceMode::Plane) {
+            shape.recordNeighbours = solidNeighboursReach(shape.eps, shape.voxel, plane.spacing());
+            shape.neighbourCount = std::min(std::size_t(plane.settings().queryNeighbors), surface.size());
+        }
+    }
     if (maxNorm(surface) + shape.reach + shape.voxel > sdf.queryRadius())
         throw ValueError("band " + std::to_string(shape.band) +
                          " reaches beyond the region the sign hulls were built for; "
@@ -339,6 +352,8 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     signBySweep(leaves, pending, sdf.visibility(), subset ? &*subset : nullptr, *transform, interrupter);
     BandNearest nearest;
     nearest.within = shape.recordNearest;
+    nearest.neighboursWithin = shape.recordNeighbours;
+    nearest.neighbourCount = shape.neighbourCount;
     nearest.leaves.reserve(pending.size());
     for (PendingSign& p : pending) nearest.leaves.push_back(std::move(p.nearest));
     pending = {};
@@ -585,19 +600,28 @@ namespace {
 // give identical bytes.
 void makeUuidDeterministic(const std::string& path) {
     std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    std::string bytes = ss.str();
+    // one read into a buffer of the file's size (a stringstream copied the
+    // bytes twice: a third of this pass on a 12 MB volume)
+    f.seekg(0, std::ios::end);
+    const std::streamoff size = f.tellg();
+    if (!f || size < 0) return;
+    std::string bytes(std::size_t(size), '\0');
+    f.seekg(0);
+    f.read(bytes.data(), size);
+    if (!f) return;
     constexpr std::size_t at = 21, len = 36;
     if (bytes.size() < at + len) return;
     const std::string uuid = bytes.substr(at, len);
     if (uuid[8] != '-' || uuid[13] != '-' || uuid[18] != '-' || uuid[23] != '-') return;
     std::uint64_t h1 = 1469598103934665603ull, h2 = 7809847782465536322ull;
-    for (std::size_t i = 0; i < bytes.size(); ++i) {
-        if (i >= at && i < at + len) continue;
-        h1 = (h1 ^ std::uint8_t(bytes[i])) * 1099511628211ull;
-        h2 = (h2 ^ std::uint8_t(bytes[i])) * 0x100000001b3ull + 0x9e3779b97f4a7c15ull;
-    }
+    auto hash = [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i) {
+            h1 = (h1 ^ std::uint8_t(bytes[i])) * 1099511628211ull;
+            h2 = (h2 ^ std::uint8_t(bytes[i])) * 0x100000001b3ull + 0x9e3779b97f4a7c15ull;
+        }
+    };
+    hash(0, at);  // every byte but the UUID's, in order
+    hash(at + len, bytes.size());
     char text[40];
     std::snprintf(text, sizeof text, "%08x-%04x-%04x-%04x-%012llx", unsigned(h1 >> 32),
                   unsigned((h1 >> 16) & 0xffff), unsigned(h1 & 0xffff), unsigned(h2 >> 48),

@@ -25,6 +25,18 @@ auto treeOrder(const Tree& tree) -> decltype((tree.vAcc)) { return tree.vAcc; }
 template <class Tree>
 auto treeOrder(const Tree& tree) -> decltype((tree.vAcc_)) { return tree.vAcc_; }
 
+/// |x - p|^2 summed as nanoflann's L2_Simple_Adaptor sums it, ((0 + dx^2) +
+/// dy^2) + dz^2 with dx = x - p: the tree's own squared distance, bit for bit
+/// (for answers found without a search that must equal the tree's).
+inline double treeSquaredDistance(const Vec3& x, double px, double py, double pz) {
+    const double dx = x.x() - px, dy = x.y() - py, dz = x.z() - pz;
+    double d2 = 0;
+    d2 += dx * dx;
+    d2 += dy * dy;
+    d2 += dz * dz;
+    return d2;
+}
+
 class PointTree {
 public:
     explicit PointTree(PointCloud points)

@@ -73,6 +73,10 @@ struct Row {
     double cpu = 0;  // user + system seconds of the whole run (all threads)
 };
 
+// --phases: every named phase of each run, on stderr (the solid column's
+// steps one by one, the surface hulls apart from the sweep's)
+bool gPrintPhases = false;
+
 Row runOnce(const std::string& cloudPath, int resolution, const std::string& outPath, const ConvertSettings& base) {
     Row r;
     const auto t0 = Clock::now();
@@ -94,6 +98,9 @@ Row runOnce(const std::string& cloudPath, int resolution, const std::string& out
     for (const auto& [name, sec] : timer.seconds)  // the solid sign's phases (solid_sign.h)
         if (name.rfind("Enclosed regions", 0) == 0 || name.rfind("Closed parts", 0) == 0) r.solid += sec;
     r.write = std::chrono::duration<double>(t3 - t2).count();
+    if (gPrintPhases)
+        for (const auto& [name, sec] : timer.seconds)
+            std::fprintf(stderr, "phase %4d %-42s %8.3f\n", resolution, name.c_str(), sec);
     r.total = std::chrono::duration<double>(t3 - t0).count();
     r.bandVoxels = double(v.info.activeVoxels);
     r.surface = double(v.info.surfacePoints);
@@ -359,6 +366,7 @@ int main(int argc, char** argv) {
     bool skipDownstream = false, areaPhasesOnly = false;
     app.add_flag("--area-phases", areaPhasesOnly, "only convert once at 256^3 and time area phase by phase");
     app.add_flag("--skip-downstream", skipDownstream, "time convert only (no sample / mesh / area table)");
+    app.add_flag("--phases", gPrintPhases, "also print every named phase of each convert run on stderr (seconds)");
     CLI11_PARSE(app, argc, argv);
     cloudsdf::cli::prepareHeap();  // as the cloudsdf command does; each timed child inherits it
     settings.sdf.sign = parseSignMode(sign);
