@@ -263,11 +263,10 @@ TEST(SolidSign, KeptNeighboursGiveTheSameSignAsSearching) {
     const PlaneDistance& plane = solid.surfaceDistance().plane();
     const auto& xform = band.grid->transform();
     const double eps = solid.settings().eps;
-    const double reach = solidNeighboursReach(eps, xform.voxelSize()[0], plane.spacing());
+    const double reach = solidNeighboursReach(solidWall(eps, xform.voxelSize()[0], plane.spacing()));
 
     // what the distance pass keeps, voxel by voxel (volume.cpp, distanceLeaf)
     BandNearest kept;
-    kept.neighboursWithin = reach;
     kept.neighbourCount = std::size_t(plane.settings().queryNeighbors);
     std::size_t keptVoxels = 0, blendSearches = 0;
     for (auto leaf = band.grid->tree().cbeginLeaf(); leaf; ++leaf) {

@@ -58,21 +58,21 @@ double solidWall(double eps, double voxel, const std::vector<double>& spacing);
 
 /// Below this dist(x) the solid sign asks a voxel for its nearest surface
 /// point (correction 3's reach, two walls, and a voxel of margin),
-/// normalized units.
-double solidNearestReach(double eps, double voxel, const std::vector<double>& spacing);
+/// normalized units; `wall` as solidWall gives it.
+double solidNearestReach(double wall, double voxel);
 
 /// Below this dist(x) the solid sign weighs a voxel's k nearest surface
 /// points (correction 2: the wall, with a hair of margin for the float the
-/// voxel stores), normalized units.
-double solidNeighboursReach(double eps, double voxel, const std::vector<double>& spacing);
+/// voxel stores), normalized units; `wall` as solidWall gives it.
+double solidNeighboursReach(double wall);
 
 /// What the distance pass found of the band's voxels near the surface, so
 /// that the solid sign need not search again: the nearest surface point of
 /// the voxels with dist < within (correction 3 asks it of every seen voxel
 /// near the surface; searching again cost a third of the solid sign,
-/// docs/performance.md, Session 10), and the k nearest of the voxels with
-/// dist < neighboursWithin where the plane blend searched them (correction
-/// 2 weighs them; searching again cost a third of it again, Session 16).
+/// docs/performance.md, Session 10), and the k nearest of the voxels the
+/// plane blend searched them for within solidNeighboursReach (correction 2
+/// weighs them; searching again cost a third of it again, Session 16).
 struct BandNearest {
     /// One leaf's voxels: which are recorded, and their nearest points'
     /// indices into CloudSdf::surfacePoints(), in offset order.
@@ -90,7 +90,6 @@ struct BandNearest {
         const std::uint32_t* neighboursAt(int offset, std::size_t count) const;
     };
     double within = 0;            ///< normalized units
-    double neighboursWithin = 0;  ///< normalized units (0: none kept)
     /// k of every kept set: PlaneDistance::settings().queryNeighbors, or
     /// fewer where the surface has fewer points
     std::size_t neighbourCount = 0;

@@ -200,15 +200,15 @@ const std::uint32_t* BandNearest::Leaf::neighboursAt(int offset, std::size_t cou
     return neighbours.data() + rankIn(searched, offset) * count;
 }
 
-double solidNeighboursReach(double eps, double voxel, const std::vector<double>& spacing) {
+double solidNeighboursReach(double wall) {
     // correction 2 takes dist from the stored float, |f + eps|, a few float
     // ulps from the double the distance pass had; a voxel it asks that was
     // not kept is searched again (the same answer)
-    return solidWall(eps, voxel, spacing) * (1 + 1e-6) + 1e-9;
+    return wall * (1 + 1e-6) + 1e-9;
 }
 
-double solidNearestReach(double eps, double voxel, const std::vector<double>& spacing) {
-    return kWindingReach * solidWall(eps, voxel, spacing) + voxel;
+double solidNearestReach(double wall, double voxel) {
+    return kWindingReach * wall + voxel;
 }
 
 double solidWall(double eps, double voxel, const std::vector<double>& spacing) {

@@ -174,7 +174,7 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
                 pending.nearest.recorded.setOn(n);
                 pending.nearest.nearest.push_back(nearest.index[n]);
             }
-            if (d < shape.recordNeighbours && searched.count > 0 && searched.count == shape.neighbourCount) {
+            if (d < shape.recordNeighbours && searched.count == shape.neighbourCount) {
                 pending.nearest.searched.setOn(n);
                 pending.nearest.neighbours.insert(pending.nearest.neighbours.end(), searched.index,
                                                   searched.index + searched.count);
@@ -315,9 +315,10 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     const PointCloud& surface = sdf.surfacePoints();
     if (sdf.settings().sign == SignMode::Solid) {
         const PlaneDistance& plane = sdf.surfaceDistance().plane();
-        shape.recordNearest = solidNearestReach(shape.eps, shape.voxel, plane.spacing());
+        const double wall = solidWall(shape.eps, shape.voxel, plane.spacing());
+        shape.recordNearest = solidNearestReach(wall, shape.voxel);
         if (sdf.surfaceDistance().mode() == DistanceMode::Plane) {
-            shape.recordNeighbours = solidNeighboursReach(shape.eps, shape.voxel, plane.spacing());
+            shape.recordNeighbours = solidNeighboursReach(wall);
             shape.neighbourCount = std::min(std::size_t(plane.settings().queryNeighbors), surface.size());
         }
     }
@@ -352,7 +353,6 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     signBySweep(leaves, pending, sdf.visibility(), subset ? &*subset : nullptr, *transform, interrupter);
     BandNearest nearest;
     nearest.within = shape.recordNearest;
-    nearest.neighboursWithin = shape.recordNeighbours;
     nearest.neighbourCount = shape.neighbourCount;
     nearest.leaves.reserve(pending.size());
     for (PendingSign& p : pending) nearest.leaves.push_back(std::move(p.nearest));

@@ -73,8 +73,8 @@ struct Row {
     double cpu = 0;  // user + system seconds of the whole run (all threads)
 };
 
-// --phases: every named phase of each run, on stderr (the solid column's
-// steps one by one, the surface hulls apart from the sweep's)
+// --phases: every named phase of each run, on stderr (what the table sums
+// into its columns, the solid column's steps above all, one by one)
 bool gPrintPhases = false;
 
 Row runOnce(const std::string& cloudPath, int resolution, const std::string& outPath, const ConvertSettings& base) {
