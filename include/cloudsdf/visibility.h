@@ -97,6 +97,11 @@ private:
     /// slack is relative to the triangle's size. One cache-friendly record.
     struct FarFacet { double a[3], b[3], c[3]; Plane plane; };
 
+    /// The public constructor with `cellsPerFacet` cells of the query grid
+    /// per far facet (visibility.cpp says why the culling takes fewer).
+    ViewHull(const PointCloud& points, const Vec3& view, double radius, bool keepQueryStructure, bool cull,
+             const std::vector<int>* likelyVertices, HullAlgorithm algorithm,
+             const std::vector<int>* spatialOrder, double cellsPerFacet);
     Vec3 flip(const Vec3& x) const;                   // relative to C
     bool seesFlipped(const Vec3& y) const;            // y = flip(x)
     /// `farVertices`: the far facets' vertices, projected (sorted in place)

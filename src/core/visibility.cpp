@@ -41,6 +41,13 @@ constexpr double kEdgeTolerance = 1e-12;
 // share a direction cell of the coarse hull.
 constexpr int kCullMinPoints = 500;
 constexpr double kCullPointsPerCell = 8.0;
+// Cells of the query grid per far facet. A finer grid lists fewer facets
+// per cell and gives tighter inner radii, for a larger grid to build: the
+// hulls the sweep asks (tens of queries per facet) are fastest at 8, the
+// culling's subset hull (a few per facet) at 2 (docs/performance.md,
+// Session 17).
+constexpr double kQueryCellsPerFacet = 8.0;
+constexpr double kCullCellsPerFacet = 2.0;
 
 struct QhullResult {
     std::vector<int> vertices;  // input indices (the last one is C), sorted
@@ -181,6 +188,12 @@ bool ViewHull::insidePlane(const Plane& p, const Vec3& y) const {
 ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
                    bool keepQueryStructure, bool cull, const std::vector<int>* likelyVertices,
                    HullAlgorithm algorithm, const std::vector<int>* spatialOrder)
+    : ViewHull(points, view, radius, keepQueryStructure, cull, likelyVertices, algorithm, spatialOrder,
+               kQueryCellsPerFacet) {}
+
+ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
+                   bool keepQueryStructure, bool cull, const std::vector<int>* likelyVertices,
+                   HullAlgorithm algorithm, const std::vector<int>* spatialOrder, double cellsPerFacet)
     : view_(view), radius_(radius) {
     const int n = int(points.size());
     // View frame: e0 looks from C towards the origin (the cloud's centre).
@@ -248,7 +261,7 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
         for (int i = 0; i < n; ++i)
             if (isRep[i]) { repIndex.push_back(i); reps.push_back(points[i]); }
         if (reps.size() >= 4) {
-            ViewHull coarse(reps, view, radius, true, false, nullptr, algorithm);
+            ViewHull coarse(reps, view, radius, true, false, nullptr, algorithm, nullptr, kCullCellsPerFacet);
             if (!coarse.flat()) {
                 std::vector<int> outside;
                 for (int s = 0; s < n; ++s)
@@ -338,8 +351,8 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
     }
     if (far_.empty()) return;
 
-    // Uniform grid over the projected far facets, about two cells per facet.
-    gridN_ = std::clamp(int(std::sqrt(2.0 * far_.size())), 1, 4096);
+    // Uniform grid over the projected far facets, cellsPerFacet cells per facet.
+    gridN_ = std::clamp(int(std::sqrt(cellsPerFacet * double(far_.size()))), 1, 4096);
     const double extent = std::max(uMax - uMin, vMax - vMin) * (1 + 1e-9) + 1e-300;
     u0_ = uMin;
     v0_ = vMin;
