@@ -21,7 +21,9 @@ WindingNumber::WindingNumber(const PointCloud& points, const std::vector<Vec3>& 
         }
     if (point_.empty()) return;
     nodes_.reserve(2 * point_.size() / kLeafSize + 2);
+    expansions_.reserve(nodes_.capacity());
     nodes_.resize(1);
+    expansions_.resize(1);
     order_.resize(point_.size());
     std::iota(order_.begin(), order_.end(), 0u);
     build(0, 0, std::uint32_t(point_.size()));
@@ -42,6 +44,7 @@ void WindingNumber::build(std::uint32_t n, std::uint32_t begin, std::uint32_t en
     auto point = [&](std::uint32_t i) -> const Vec3& { return point_[order_[i]]; };
     {
         Node& node = nodes_[n];
+        Expansion& far = expansions_[n];
         node.begin = begin;
         node.end = end;
         double area = 0;
@@ -51,14 +54,17 @@ void WindingNumber::build(std::uint32_t n, std::uint32_t begin, std::uint32_t en
             const double a = dipole.norm();
             sum += a * point(i);
             area += a;
-            node.dipole += dipole;
+            far.dipole += dipole;
         }
         node.centre = area > 0 ? Vec3(sum / area) : point(begin);
+        double radius2 = 0;
         for (std::uint32_t i = begin; i < end; ++i) {
             const Vec3 offset = point(i) - node.centre;
-            node.radius2 = std::max(node.radius2, offset.squaredNorm());
-            node.moment += offset * dipole_[order_[i]].transpose();
+            radius2 = std::max(radius2, offset.squaredNorm());
+            far.moment += offset * dipole_[order_[i]].transpose();
         }
+        node.farRadius2 = beta2_ * radius2;
+        far.trace = far.moment.trace();
     }
     if (end - begin <= kLeafSize) return;
     Vec3 lo = point(begin), hi = lo;
@@ -80,6 +86,7 @@ void WindingNumber::build(std::uint32_t n, std::uint32_t begin, std::uint32_t en
     std::copy(byAxis.begin(), byAxis.end(), order_.begin() + begin);
     const std::uint32_t left = std::uint32_t(nodes_.size());
     nodes_.resize(left + 2);
+    expansions_.resize(left + 2);
     nodes_[n].left = left;
     build(left, begin, begin + mid);
     build(left + 1, begin + mid, end);
@@ -92,13 +99,15 @@ double WindingNumber::operator()(const Vec3& q) const {
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
-        const Node& node = nodes_[stack[--top]];
+        const std::uint32_t n = stack[--top];
+        const Node& node = nodes_[n];
         const Vec3 d = node.centre - q;
         const double r2 = d.squaredNorm();
-        if (r2 > beta2_ * node.radius2) {  // far: the node's expansion about its centre
+        if (r2 > node.farRadius2) {  // far: the node's expansion about its centre
+            const Expansion& far = expansions_[n];
             const double r3 = r2 * std::sqrt(r2);
-            w += node.dipole.dot(d) / r3;
-            w += (node.moment.trace() - 3.0 * d.dot(node.moment * d) / r2) / r3;
+            w += far.dipole.dot(d) / r3;
+            w += (far.trace - 3.0 * d.dot(far.moment * d) / r2) / r3;
             continue;
         }
         if (node.left == 0) {

@@ -51,19 +51,27 @@ public:
     double operator()(const Vec3& q) const;
 
 private:
+    // What a query reads of every node it meets (48 bytes), apart from
+    // what it reads only of the nodes it takes as far (the expansion, 104):
+    // a query takes about half the nodes it meets as far, so the split cuts
+    // the bytes it walks by a third (docs/performance.md, Session 17).
     struct Node {
         Vec3 centre = Vec3::Zero();  // area-weighted
-        Vec3 dipole = Vec3::Zero();  // sum a_i n_i
-        Eigen::Matrix3d moment = Eigen::Matrix3d::Zero();  // sum (p_i - centre) (a_i n_i)^T
-        double radius2 = 0;          // squared radius around centre
+        double farRadius2 = 0;       // beta^2 times the squared radius around centre
         std::uint32_t begin = 0, end = 0;  // the node's points: [begin, end) of point_
         std::uint32_t left = 0;      // children left, left + 1; 0 for a leaf
+    };
+    struct Expansion {
+        Vec3 dipole = Vec3::Zero();  // sum a_i n_i
+        Eigen::Matrix3d moment = Eigen::Matrix3d::Zero();  // sum (p_i - centre) (a_i n_i)^T
+        double trace = 0;            // of moment
     };
     void build(std::uint32_t n, std::uint32_t begin, std::uint32_t end);
 
     std::vector<Vec3> point_, dipole_;  // per point, in tree order: p_i and a_i n_i
     std::vector<std::uint32_t> order_;  // while building: tree position -> index into point_
     std::vector<Node> nodes_;
+    std::vector<Expansion> expansions_;  // one per node
     double beta2_;
 };
 
