@@ -143,7 +143,8 @@ struct Volume {
 Volume convertPoints(const PointCloud& cloud, int resolution, double eps, int views, const std::string& distance,
                      const std::string& sign, double band, double gammaSign, double gammaSurface,
                      int filterNeighbors, double filterStddev, bool filter, bool normalize, int threads,
-                     const std::string& source, const std::string& frame, double margin, bool adaptToNoise, double signHullCell) {
+                     const std::string& source, const std::string& frame, double margin, bool adaptToNoise, double signHullCell,
+                     double surfaceHullCell) {
     // the CLI's option ranges (cmd_convert.cpp)
     checkRange("resolution", resolution, 8, 4096);
     checkRange("eps", eps, 0.0, 0.5);
@@ -160,6 +161,7 @@ Volume convertPoints(const PointCloud& cloud, int resolution, double eps, int vi
     s.sdf.margin = margin;
     s.sdf.plane.adaptToNoise = adaptToNoise;
     s.volume.signHullCell = signHullCell;
+    s.volume.surfaceHullCell = surfaceHullCell;
     s.volume.resolution = resolution;
     s.volume.band = band;
     s.sdf.eps = eps;
@@ -210,7 +212,10 @@ Volume itself is normalized either way), margin (the cloud fills radius
 `--no-noise-adapt`, the plane fit not widened for a noisy cloud),
 sign_hull_cell (voxels; the sign hulls take one point per cube of that
 side; 0: every point, the exact eq. (2); -1: 2 with the solid sign, 0 with
-hpr).
+hpr), surface_hull_cell (voxels; the surface hulls take one point per cube
+of that side where the cloud is dense and exact, `--surface-hull-cell`; 0:
+every point, the exact P_s; -1: 1 with the solid sign, 0 with hpr; a
+volume records 0 where the cubes were not taken).
 
 Returns a Volume equal to what `read` gives for the file `write` makes.
 Raises ValueError (bad settings, empty cloud, NaN, wrong shape), OSError
@@ -230,7 +235,8 @@ void defConvert(py::module_& m, F&& f) {
           py::arg("normalize") = d.sdf.normalize, py::arg("threads") = 0, py::arg("source") = "",
           py::arg("frame") = "normalized", py::arg("margin") = d.sdf.margin,
           py::arg("adapt_to_noise") = d.sdf.plane.adaptToNoise,
-          py::arg("sign_hull_cell") = d.volume.signHullCell, kConvertDoc);
+          py::arg("sign_hull_cell") = d.volume.signHullCell,
+          py::arg("surface_hull_cell") = d.volume.surfaceHullCell, kConvertDoc);
 }
 
 }  // namespace
@@ -428,25 +434,26 @@ needs python3-openvdb.)")
     defConvert(m, [](const std::filesystem::path& file, int resolution, double eps, int views, const std::string& distance,
              const std::string& sign, double band, double gammaSign, double gammaSurface, int filterNeighbors,
              double filterStddev, bool filter, bool normalize, int threads, const std::string& source,
-             const std::string& frame, double margin, bool adaptToNoise, double signHullCell) {
+             const std::string& frame, double margin, bool adaptToNoise, double signHullCell, double surfaceHullCell) {
               const std::string path = file.string();
               const PointCloud cloud =
                   withoutGil([&](openvdb::util::NullInterrupter*) { return readCloud(path); });
               return convertPoints(cloud, resolution, eps, views, distance, sign, band, gammaSign, gammaSurface,
                                    filterNeighbors, filterStddev, filter, normalize, threads,
-                                   source.empty() ? path : source, frame, margin, adaptToNoise, signHullCell);
+                                   source.empty() ? path : source, frame, margin, adaptToNoise, signHullCell,
+                                   surfaceHullCell);
           });
     defConvert(m, [](const DoubleArray& points, int resolution, double eps, int views, const std::string& distance,
              const std::string& sign, double band, double gammaSign, double gammaSurface, int filterNeighbors,
              double filterStddev, bool filter, bool normalize, int threads, const std::string& source,
-             const std::string& frame, double margin, bool adaptToNoise, double signHullCell) {
+             const std::string& frame, double margin, bool adaptToNoise, double signHullCell, double surfaceHullCell) {
               std::size_t n = 0;
               const double* d = rows3(points, "points", n);
               PointCloud cloud(n);
               for (std::size_t i = 0; i < n; ++i) cloud[i] = Vec3(d[3 * i], d[3 * i + 1], d[3 * i + 2]);
               return convertPoints(cloud, resolution, eps, views, distance, sign, band, gammaSign, gammaSurface,
                                    filterNeighbors, filterStddev, filter, normalize, threads, source, frame, margin, adaptToNoise,
-                                   signHullCell);
+                                   signHullCell, surfaceHullCell);
           });
 
     m.def("read", [](const std::filesystem::path& file) {

@@ -354,6 +354,65 @@ TEST(VisibilityModel, TheSignHullOfASubsetSeesWhatTheExactOneSeesAndLittleMore) 
     EXPECT_THROW(model.signHull(0, &ofAnother), ValueError);
 }
 
+namespace {
+std::size_t countNotIn(const std::vector<int>& a, const std::vector<int>& b) {  // |a \ b|, both sorted
+    std::vector<int> d;
+    std::set_difference(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(d));
+    return d.size();
+}
+VisibilitySettings withSurfaceCell(double cell) {
+    VisibilitySettings s;
+    s.surfaceCell = cell;
+    return s;
+}
+}  // namespace
+
+TEST(VisibilityModel, SurfaceFromCubesOnADenseExactCloudIsNearlyTheExactOne) {
+    // 80,000 random points of a torus (spacing about 0.005) in cubes of 0.01:
+    // about two points a cube, a mesh sample's density at 256^3.
+    const PointCloud cloud = test::randomTorus(80000, 0.6, 0.25, 31);
+    const VisibilityModel exact(cloud, VisibilitySettings{}, 1.8), cubes(cloud, withSurfaceCell(0.01), 1.8);
+    EXPECT_EQ(exact.settings().surfaceCell, 0.0);
+    ASSERT_EQ(cubes.settings().surfaceCell, 0.01);  // taken: the first views agree
+    const std::size_t n = cloud.size();
+    EXPECT_LT(countNotIn(exact.surfaceIndices(), cubes.surfaceIndices()), n / 1000);
+    EXPECT_LT(countNotIn(cubes.surfaceIndices(), exact.surfaceIndices()), n / 100);
+    for (int v : {5, 20, 40}) {  // per view too: what the cubes add lies in seen cubes
+        EXPECT_LT(countNotIn(exact.surfaceVisible(v), cubes.surfaceVisible(v)), exact.surfaceVisible(v).size() / 100);
+        EXPECT_LT(countNotIn(cubes.surfaceVisible(v), exact.surfaceVisible(v)), exact.surfaceVisible(v).size() / 10);
+    }
+}
+
+TEST(VisibilityModel, SurfaceFromCubesStillDropsHiddenPoints) {
+    // A dense outer sphere and an inner one it hides from every view: the
+    // inner points' cubes are hidden too.
+    PointCloud cloud = test::randomSphere(60000, 0.0, 32);
+    for (const Vec3& p : test::randomSphere(20000, 0.0, 33)) cloud.push_back(0.8 * p);
+    const VisibilityModel cubes(cloud, withSurfaceCell(0.015), 1.8);
+    ASSERT_EQ(cubes.settings().surfaceCell, 0.015);
+    int inner = 0;
+    for (int i : cubes.surfaceIndices()) inner += i >= 60000;
+    EXPECT_EQ(inner, 0);
+    EXPECT_GT(cubes.surfaceIndices().size(), 59000u);
+}
+
+TEST(VisibilityModel, SurfaceFromCubesFallsBackWhereTheyDisagreeOrBuyNothing) {
+    // A noisy dense shell: the cubes also hold the points under its front,
+    // which exact HPR leaves out, so the first views disagree and every view
+    // is exact. A sparse cloud has about a point per cube: exact too.
+    // (Noise 0.01 in cubes of 0.02: 1.7 points a cube, 70% of them visible
+    // exactly; 5,000 points in cubes of 0.01: 1.02.)
+    const PointCloud noisy = test::randomSphere(80000, 0.01, 34), sparse = test::randomSphere(5000, 0.0, 35);
+    for (const PointCloud* cloud : {&noisy, &sparse}) {
+        const double cell = cloud == &noisy ? 0.02 : 0.01;
+        const VisibilityModel exact(*cloud, VisibilitySettings{}, 1.8), cubes(*cloud, withSurfaceCell(cell), 1.8);
+        EXPECT_EQ(cubes.settings().surfaceCell, 0.0);
+        EXPECT_EQ(cubes.surfaceIndices(), exact.surfaceIndices());
+        for (int v = 0; v < exact.viewCount(); ++v) ASSERT_EQ(cubes.surfaceVisible(v), exact.surfaceVisible(v));
+    }
+    EXPECT_LT(VisibilityModel(noisy, VisibilitySettings{}, 1.8).surfaceIndices().size(), noisy.size() * 9 / 10);
+}
+
 TEST(VisibilityModel, ANoiseFreeSheetOverTheMemoryBudgetFailsClearly) {
     // Every point of a flat sample is a hull vertex from every view off its
     // plane, so the sign hulls hold ~2n facets each: kept all k at once (as
@@ -384,5 +443,7 @@ TEST(VisibilityModel, RejectsBadSettings) {
     s.views = 0;
     EXPECT_THROW(VisibilityModel(cloud, s, 1.8), ValueError);
     EXPECT_THROW(VisibilityModel(cloud, VisibilitySettings{}, 2.5), ValueError);  // query beyond the views
+    EXPECT_THROW(VisibilityModel(cloud, withSurfaceCell(-0.1), 1.8), ValueError);
+    EXPECT_THROW(VisibilityModel(cloud, withSurfaceCell(5.0), 1.8), ValueError);
     EXPECT_THROW(VisibilityModel(PointCloud(3, Vec3::Zero()), VisibilitySettings{}, 1.8), InputError);
 }

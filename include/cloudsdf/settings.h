@@ -59,6 +59,14 @@ struct VisibilitySettings {
     double memoryBudget = 0;
     /// How each view's hull is computed {Lifted}
     HullAlgorithm hull = HullAlgorithm::Lifted;
+    /// Side of the cubes, normalized units, the surface hulls take one point
+    /// of (per view the one nearest the view): a cube whose point the view
+    /// sees gives all its points to P_s. Taken only at 1.25 points a cube or
+    /// more and where the first two views, computed both ways, agree to 95%;
+    /// VisibilityModel::settings() says 0 where not. 0: every point, the
+    /// exact P_s of METHOD.md {0; convert sets it from
+    /// VolumeSettings::surfaceHullCell}
+    double surfaceCell = 0;
 };
 
 // Stage 5: dist(x) (plane_distance.h).
@@ -134,12 +142,23 @@ struct VolumeSettings {
     /// corrects (docs/parameters.md, "The sign hulls' subset") {< 0: 2 with
     /// the solid sign, 0 with hpr}; 0: every point (the exact eq. (2)).
     double signHullCell = -1;
+    /// The surface hulls' cubes (VisibilitySettings::surfaceCell), in voxels:
+    /// P_s from one point per cube and view, all of a seen cube's points
+    /// kept, where the cloud is dense and the cubes agree with exact HPR
+    /// (docs/parameters.md, "The surface hulls' subset") {< 0: 1 with the
+    /// solid sign, 0 with hpr}; 0: every point (the exact P_s).
+    double surfaceHullCell = -1;
 };
 
 /// The sign hull cell `volume` asks for under `sign`: its own, or the
 /// default (a volume records this).
 inline double signHullCell(const VolumeSettings& volume, SignMode sign) {
     return volume.signHullCell >= 0 ? volume.signHullCell : sign == SignMode::Solid ? 2.0 : 0.0;
+}
+
+/// The surface hull cell `volume` asks for under `sign` (a volume records it).
+inline double surfaceHullCell(const VolumeSettings& volume, SignMode sign) {
+    return volume.surfaceHullCell >= 0 ? volume.surfaceHullCell : sign == SignMode::Solid ? 1.0 : 0.0;
 }
 
 struct ConvertSettings {

@@ -33,6 +33,7 @@ std::string volumeReportJson(const SdfVolume& v, const std::string& file, int in
     j["voxel_size"] = i.voxelSize();
     j["band"] = i.band();
     j["sign_hull_cell"] = i.settings.volume.signHullCell;  // voxels; 0: the exact sign hulls
+    j["surface_hull_cell"] = i.settings.volume.surfaceHullCell;  // voxels; 0: the exact P_s
     j["filtered"] = i.settings.sdf.filter;
     j["filter_neighbors"] = i.settings.sdf.filterSettings.neighbors;
     j["filter_stddev"] = i.settings.sdf.filterSettings.stddevMultiplier;

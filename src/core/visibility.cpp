@@ -48,6 +48,12 @@ constexpr double kCullPointsPerCell = 8.0;
 // Session 17).
 constexpr double kQueryCellsPerFacet = 8.0;
 constexpr double kCullCellsPerFacet = 2.0;
+// The surface hulls from cubes (VisibilitySettings::surfaceCell): views
+// tried both ways, and the share of a seen cube's points they must find
+// visible (docs/parameters.md, "The surface hulls' subset")
+constexpr int kCubeTrialViews = 2;
+constexpr double kCubeAgreement = 0.95;
+constexpr double kCubeMinDensity = 1.25;
 
 struct QhullResult {
     std::vector<int> vertices;  // input indices (the last one is C), sorted
@@ -591,6 +597,48 @@ std::string gib(double bytes) {
     std::snprintf(text, sizeof text, "%.2f GiB", bytes / double(1 << 30));
     return text;
 }
+
+// The points of the cubes whose point nearest C is visible from C, in
+// increasing index: the surface hull of one point per cube. On a dense
+// exact cloud that hull has a fraction of the vertices, and nearly every
+// point is visible anyway (docs/parameters.md, "The surface hulls' subset").
+std::vector<int> seenCubes(const PointCloud& points, const PointCells& cells, const Vec3& c, double radius,
+                           HullAlgorithm algorithm, const std::vector<int>& order) {
+    // per cube the point nearest C, ties to the lowest index
+    std::vector<int> best(std::size_t(cells.count), -1);
+    std::vector<double> bestD2(best.size());
+    for (std::size_t i = 0; i < points.size(); ++i) {
+        const int cube = cells.cellOf[i];
+        const double d2 = (points[i] - c).squaredNorm();
+        if (best[cube] < 0 || d2 < bestD2[cube]) { best[cube] = int(i); bestD2[cube] = d2; }
+    }
+    // the chosen points in increasing index, and in `order`
+    std::vector<int> slot(points.size(), -1), chosenIndex;
+    chosenIndex.reserve(best.size());
+    PointCloud chosen;
+    chosen.reserve(best.size());
+    for (std::size_t i = 0; i < points.size(); ++i)
+        if (best[std::size_t(cells.cellOf[i])] == int(i)) {
+            slot[i] = int(chosen.size());
+            chosen.push_back(points[i]);
+            chosenIndex.push_back(int(i));
+        }
+    std::vector<char> seen(best.size(), 0);
+    if (chosen.size() < 4) {
+        std::fill(seen.begin(), seen.end(), 1);  // too few to span a hull: HPR sees them all
+    } else {
+        std::vector<int> chosenOrder;
+        chosenOrder.reserve(chosen.size());
+        for (int i : order)
+            if (slot[std::size_t(i)] >= 0) chosenOrder.push_back(slot[std::size_t(i)]);
+        const ViewHull hull(chosen, c, radius, false, true, nullptr, algorithm, &chosenOrder);
+        for (int j : hull.visibleIndices()) seen[std::size_t(cells.cellOf[std::size_t(chosenIndex[std::size_t(j)])])] = 1;
+    }
+    std::vector<int> visible;
+    for (std::size_t i = 0; i < points.size(); ++i)
+        if (seen[std::size_t(cells.cellOf[i])]) visible.push_back(int(i));
+    return visible;
+}
 }  // namespace
 
 struct VisibilityModel::Kept {
@@ -602,6 +650,7 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
                                  double queryRadius, openvdb::util::NullInterrupter* interrupter)
     : points_(points), settings_(s), queryRadius_(queryRadius), kept_(std::make_unique<Kept>()) {
     if (s.views < 1 || s.views > 10000) throw ValueError("views must be in 1..10000");
+    if (!(s.surfaceCell >= 0 && s.surfaceCell <= 4)) throw ValueError("the surface cell must be in 0..4 (normalized units)");
     if (!(s.gammaSign >= 0 && s.gammaSign <= 6) || !(s.gammaSurface >= 0 && s.gammaSurface <= 6))
         throw ValueError("HPR gamma must be in 0..6");
     if (points.size() < 4) throw InputError("need at least 4 points for visibility (got " +
@@ -618,22 +667,54 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
     signR_.resize(k);
     std::vector<double> surfaceR(k);
     spatialOrder_ = spatialOrder(points);
+    PointCells cells = settings_.surfaceCell > 0 ? pointCells(points, settings_.surfaceCell) : PointCells{};
+    // Fewer than kCubeMinDensity points per cube: the cubes' hull would be
+    // about as large as the points' (a sparse cloud keeps its exact P_s)
+    if (double(cells.count) * kCubeMinDensity > double(points.size())) cells = {};
     if (interrupter) interrupter->start("Hidden point removal");
-    // One task per view, each hull single-threaded.
     std::atomic<int> finished{0};
-    tbb::parallel_for(0, k, [&](int v) {
-        if (interrupter && interrupter->wasInterrupted(100 * finished / k)) return;
+    // View v's surface hull, exact or from the cubes
+    auto surfaceOf = [&](int v, bool fromCubes) {
         const Vec3& c = views_[v];
         // the largest squared distance, then one root: sqrt is monotone and
         // correctly rounded, so the same number as the largest root
         double far2 = 0;
         for (const Vec3& p : points) far2 = std::max(far2, (p - c).squaredNorm());
-        const double far = std::sqrt(far2);
-        surfaceR[v] = far * std::pow(10.0, s.gammaSurface);
-        surfaceVisible_[v] =
-            ViewHull(points, c, surfaceR[v], false, true, nullptr, s.hull, &spatialOrder_).visibleIndices();
+        surfaceR[v] = std::sqrt(far2) * std::pow(10.0, s.gammaSurface);
         // The sign hull must contain every later query in its flip sphere.
         signR_[v] = (c.norm() + queryRadius_) * std::pow(10.0, s.gammaSign);
+        return fromCubes ? seenCubes(points, cells, c, surfaceR[v], s.hull, spatialOrder_)
+                         : ViewHull(points, c, surfaceR[v], false, true, nullptr, s.hull, &spatialOrder_)
+                               .visibleIndices();
+    };
+    // The cubes stand in for the points only where they agree: the first
+    // two views, both ways, must find nearly every point of a seen cube
+    // visible (mesh samples measure 97-100%; a noisy scan's cubes also hold
+    // the points under its front: 5-25%). Those views keep their exact answer.
+    int first = 0;
+    if (cells.count > 0) {
+        first = std::min(k, kCubeTrialViews);
+        std::vector<std::size_t> agree(first), fromCubes(first);
+        tbb::parallel_for(0, first, [&](int v) {
+            if (interrupter && interrupter->wasInterrupted(0)) return;
+            const std::vector<int> cubes = surfaceOf(v, true);
+            surfaceVisible_[v] = surfaceOf(v, false);
+            std::vector<int> both;
+            std::set_intersection(cubes.begin(), cubes.end(), surfaceVisible_[v].begin(), surfaceVisible_[v].end(),
+                                  std::back_inserter(both));
+            agree[v] = both.size();
+            fromCubes[v] = cubes.size();
+            ++finished;
+        });
+        const double agreement = double(std::accumulate(agree.begin(), agree.end(), std::size_t(0))) /
+                                 double(std::max<std::size_t>(1, std::accumulate(fromCubes.begin(), fromCubes.end(), std::size_t(0))));
+        if (!(agreement >= kCubeAgreement)) cells = {};
+    }
+    if (cells.count == 0) settings_.surfaceCell = 0;  // as used
+    // One task per view, each hull single-threaded.
+    tbb::parallel_for(first, k, [&](int v) {
+        if (interrupter && interrupter->wasInterrupted(100 * finished / k)) return;
+        surfaceVisible_[v] = surfaceOf(v, cells.count > 0);
         ++finished;
     });
     if (interrupter) {

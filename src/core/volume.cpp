@@ -43,6 +43,8 @@ void validate(const VolumeSettings& s) {
         throw ValueError("band must be at most 2 normalized units (<= 0 for the default)");
     if (!(s.signHullCell <= 0 || (s.signHullCell >= 0.1 && s.signHullCell <= 16)))
         throw ValueError("sign hull cell must be 0 (every point) or 0.1 .. 16 voxels (< 0 for the default)");
+    if (!(s.surfaceHullCell <= 0 || (s.surfaceHullCell >= 0.1 && s.surfaceHullCell <= 16)))
+        throw ValueError("surface hull cell must be 0 (every point) or 0.1 .. 16 voxels (< 0 for the default)");
 }
 
 }  // namespace
@@ -348,6 +350,7 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     // corrects what a subset's hull sees just under the surface.
     VolumeSettings used = settings;
     used.signHullCell = signHullCell(settings, sdf.settings().sign);
+    used.surfaceHullCell = sdf.settings().visibility.surfaceCell / shape.voxel;  // as the sdf was built
     std::optional<PointCells> subset;
     if (used.signHullCell > 0) subset = pointCells(sdf.points(), used.signHullCell * shape.voxel);
     signBySweep(leaves, pending, sdf.visibility(), subset ? &*subset : nullptr, *transform, interrupter);
@@ -384,6 +387,7 @@ SdfVolume convertCloud(const PointCloud& raw, const ConvertSettings& settings,
     const double voxel = 2.0 / s.volume.resolution;
     const double band = s.volume.band > 0 ? s.volume.band : defaultBand(s.sdf.eps, voxel);
     s.sdf.queryMargin = std::max(s.sdf.queryMargin, band + s.sdf.eps + 2 * voxel);
+    s.sdf.visibility.surfaceCell = surfaceHullCell(s.volume, s.sdf.sign) * voxel;
     CloudSdf sdf(raw, s.sdf, interrupter);
     SdfVolume volume = buildVolume(sdf, s.volume, interrupter);
     // Keep the points the filter removed too: `area` counts every point
@@ -518,6 +522,7 @@ void forEachStored(Info& i, Visit&& visit) {
     visit("resolution", s.volume.resolution, Key::Required);
     visit("band", s.volume.band, Key::Required);
     visit("sign_hull_cell", s.volume.signHullCell, Key::Optional);  // since session 14; before: 0
+    visit("surface_hull_cell", s.volume.surfaceHullCell, Key::Optional);  // since session 18; before: 0
     visit("filtered", s.sdf.filter, Key::Required);
     visit("filter_neighbors", s.sdf.filterSettings.neighbors, Key::Required);
     visit("filter_stddev", s.sdf.filterSettings.stddevMultiplier, Key::Required);
@@ -562,6 +567,8 @@ VolumeInfo readInfo(const openvdb::GridBase& g) {
     i.settings.sdf.plane.adaptToNoise = false;
     // nor did the sign hulls take a subset before session 14
     i.settings.volume.signHullCell = 0;
+    // nor the surface hulls before session 18
+    i.settings.volume.surfaceHullCell = 0;
     forEachStored(i, [&g](const char* key, auto& value, Key presence) {
         if (!fromMeta(g, key, value) && presence == Key::Required)
             throw InputError(std::string("volume metadata '") + key + "' is missing or of the wrong type");

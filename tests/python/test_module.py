@@ -286,6 +286,25 @@ def test_sign_hull_cell_is_the_clis_option_and_is_recorded():
         cloudsdf.convert(pts, resolution=64, sign_hull_cell=0.05)
 
 
+def test_surface_hull_cell_is_the_clis_option_and_is_recorded():
+    rng = np.random.default_rng(7)
+    v = rng.normal(size=(30000, 3))
+    pts = v / np.linalg.norm(v, axis=1, keepdims=True)  # about 2 points per cube at 64^3
+    cubes = cloudsdf.convert(pts, resolution=64)
+    exact = cloudsdf.convert(pts, resolution=64, surface_hull_cell=0)
+    assert cubes.info()["surface_hull_cell"] == 1.0  # the default with the solid sign, taken
+    assert exact.info()["surface_hull_cell"] == 0.0
+    assert cloudsdf.convert(pts, resolution=64, sign="hpr").info()["surface_hull_cell"] == 0.0
+    # noise puts a cube's points under its front: the cubes are not taken
+    noisy = pts + rng.normal(scale=0.01, size=pts.shape)
+    assert cloudsdf.convert(noisy, resolution=64).info()["surface_hull_cell"] == 0.0
+    x = rng.uniform(-1, 1, size=(20000, 3))
+    a, b = cubes.query(x), exact.query(x)
+    assert np.max(np.abs(a - b)) < 0.5 / 64
+    with pytest.raises(ValueError, match="surface hull cell"):
+        cloudsdf.convert(pts, resolution=64, surface_hull_cell=0.05)
+
+
 def test_bad_input_raises_python_exceptions(tmp_path):
     pts = fibonacci_sphere(500, 1.0)
     with pytest.raises(ValueError, match="no points"):

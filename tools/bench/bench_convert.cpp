@@ -350,6 +350,9 @@ int main(int argc, char** argv) {
     app.add_option("--sign-hull-cell", settings.volume.signHullCell,
                    "voxels: the sign hulls take one point per cube of this side (0: every point; -1: convert's default)")
         ->capture_default_str()->check(CLI::Range(-1.0, 16.0));
+    app.add_option("--surface-hull-cell", settings.volume.surfaceHullCell,
+                   "voxels: the surface hulls take one point per cube of this side (0: every point; -1: convert's default)")
+        ->capture_default_str()->check(CLI::Range(-1.0, 16.0));
     std::vector<std::string> meshes;
     std::size_t meshPoints = 100000;
     std::uint64_t seed = 1;
@@ -371,13 +374,15 @@ int main(int argc, char** argv) {
     cloudsdf::cli::prepareHeap();  // as the cloudsdf command does; each timed child inherits it
     settings.sdf.sign = parseSignMode(sign);
     const double hullCell = signHullCell(settings.volume, settings.sdf.sign);
+    const double surfaceCell = surfaceHullCell(settings.volume, settings.sdf.sign);  // where taken
     if (areaPhasesOnly) return benchDownstream(cloudPath, repeat, settings, true);
 
     const std::string sampled = "/tmp/cloudsdf-bench-sample-" + std::to_string(getpid()) + ".ply";
     if (scaling) {
         std::printf("scaling: %s sampled uniformly (seed %llu, noise-free), %d views, sign %s, sign hull cell %g "
-                    "voxels, %u hardware threads, median of %d runs\n", scalingMesh.c_str(), (unsigned long long)seed,
-                    visibility.views, sign.c_str(), hullCell, std::thread::hardware_concurrency(),
+                    "voxels, surface hull cell %g voxels where taken, %u hardware threads, median of %d runs\n",
+                    scalingMesh.c_str(), (unsigned long long)seed, visibility.views, sign.c_str(), hullCell,
+                    surfaceCell, std::thread::hardware_concurrency(),
                     repeat);
         printHeader();
         for (std::size_t n : scalingPoints) {
@@ -390,8 +395,9 @@ int main(int argc, char** argv) {
     }
 
     std::printf("cloud %s, %d views, eps 0.02, sign %s, gamma sign %.2f, gamma surface %.2f, sign hull cell %g "
-                "voxels, %u hardware threads, median of %d runs\n", cloudPath.c_str(), visibility.views, sign.c_str(),
-                visibility.gammaSign, visibility.gammaSurface, hullCell,
+                "voxels, surface hull cell %g voxels where taken, %u hardware threads, median of %d runs\n",
+                cloudPath.c_str(), visibility.views, sign.c_str(), visibility.gammaSign, visibility.gammaSurface,
+                hullCell, surfaceCell,
                 std::thread::hardware_concurrency(), repeat);
     printHeader();
     if (!convertRows(stem(cloudPath), cloudPath, resolutions, repeat, settings)) return 1;

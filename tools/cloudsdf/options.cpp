@@ -45,6 +45,12 @@ void bindConvert(CLI::App& app, ConvertOptions& o) {
                    "detail instead of every point of a dense cloud (0: every point, the exact eq. 2; "
                    "-1: 2 with --sign solid, 0 with hpr)")
         ->capture_default_str()->check(CLI::Range(-1.0, 16.0));
+    app.add_option("--surface-hull-cell", s.volume.surfaceHullCell,
+                   "voxels: each view's surface hull takes one point per cube of this side, and a "
+                   "cube whose point is seen gives all its points to the distance; taken only where "
+                   "the first two views agree with every point's hulls, as on a dense noise-free "
+                   "cloud (0: every point, the paper's P_s; -1: 1 with --sign solid, 0 with hpr)")
+        ->capture_default_str()->check(CLI::Range(-1.0, 16.0));
     app.add_option("--filter-neighbors", s.sdf.filterSettings.neighbors,
                    "statistical outlier removal: neighbours averaged")
         ->capture_default_str()->check(CLI::Range(1, 1000));
