@@ -400,7 +400,7 @@ TEST(VisibilityModel, SurfaceFromCubesFallsBackWhereTheyDisagreeOrBuyNothing) {
     // A noisy dense shell: the cubes also hold the points under its front,
     // which exact HPR leaves out, so the first views disagree and every view
     // is exact. A sparse cloud has about a point per cube: exact too.
-    // (Noise 0.01 in cubes of 0.02: 1.7 points a cube, 70% of them visible
+    // (Noise 0.01 in cubes of 0.02: 1.7 points a cube, 72% of them visible
     // exactly; 5,000 points in cubes of 0.01: 1.02.)
     const PointCloud noisy = test::randomSphere(80000, 0.01, 34), sparse = test::randomSphere(5000, 0.0, 35);
     for (const PointCloud* cloud : {&noisy, &sparse}) {
