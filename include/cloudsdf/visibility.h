@@ -185,6 +185,7 @@ public:
     /// constructor's points, increasing (P_s is their union).
     const std::vector<int>& surfaceVisible(int view) const { return surfaceVisible_[std::size_t(view)]; }
 
+    /// The settings as used: surfaceCell 0 where the cubes were not taken.
     const VisibilitySettings& settings() const { return settings_; }
     const PointCloud& viewpoints() const { return views_; }
     int viewCount() const { return int(views_.size()); }

@@ -65,7 +65,6 @@ CloudSdf::CloudSdf(const PointCloud& raw, const SdfSettings& settings,
           if (interrupter) interrupter->end();
           return index;
       }()) {
-    settings_.visibility.surfaceCell = visibility_->settings().surfaceCell;  // as used
     counts_.surfacePoints = distance_.points().size();
     if (settings_.distance == DistanceMode::Plane)
         for (double s : distance_.plane().spacing()) slack_ = std::max(slack_, s);

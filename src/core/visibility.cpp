@@ -598,32 +598,42 @@ std::string gib(double bytes) {
     return text;
 }
 
+// Per cube of `cells` the point nearest c among `among` (increasing
+// indices; every point when null), ties to the lowest index: their
+// indices, increasing. The subsets of the sign hulls and the surface hulls.
+std::vector<int> nearestPerCube(const PointCloud& points, const PointCells& cells, const Vec3& c,
+                                const std::vector<int>* among) {
+    std::vector<int> best(std::size_t(cells.count), -1);
+    std::vector<double> bestD2(best.size());
+    auto visit = [&](int i) {  // in increasing index: the strict test keeps the lowest on ties
+        const int cube = cells.cellOf[std::size_t(i)];
+        const double d2 = (points[std::size_t(i)] - c).squaredNorm();
+        if (best[cube] < 0 || d2 < bestD2[cube]) { best[cube] = i; bestD2[cube] = d2; }
+    };
+    if (among)
+        for (int i : *among) visit(i);
+    else
+        for (int i = 0; i < int(points.size()); ++i) visit(i);
+    best.erase(std::remove(best.begin(), best.end(), -1), best.end());
+    std::sort(best.begin(), best.end());
+    return best;
+}
+
 // The points of the cubes whose point nearest C is visible from C, in
 // increasing index: the surface hull of one point per cube. On a dense
 // exact cloud that hull has a fraction of the vertices, and nearly every
 // point is visible anyway (docs/parameters.md, "The surface hulls' subset").
 std::vector<int> seenCubes(const PointCloud& points, const PointCells& cells, const Vec3& c, double radius,
                            HullAlgorithm algorithm, const std::vector<int>& order) {
-    // per cube the point nearest C, ties to the lowest index
-    std::vector<int> best(std::size_t(cells.count), -1);
-    std::vector<double> bestD2(best.size());
-    for (std::size_t i = 0; i < points.size(); ++i) {
-        const int cube = cells.cellOf[i];
-        const double d2 = (points[i] - c).squaredNorm();
-        if (best[cube] < 0 || d2 < bestD2[cube]) { best[cube] = int(i); bestD2[cube] = d2; }
-    }
-    // the chosen points in increasing index, and in `order`
-    std::vector<int> slot(points.size(), -1), chosenIndex;
-    chosenIndex.reserve(best.size());
+    const std::vector<int> chosenIndex = nearestPerCube(points, cells, c, nullptr);
+    std::vector<int> slot(points.size(), -1);  // point -> its place in `chosen`
     PointCloud chosen;
-    chosen.reserve(best.size());
-    for (std::size_t i = 0; i < points.size(); ++i)
-        if (best[std::size_t(cells.cellOf[i])] == int(i)) {
-            slot[i] = int(chosen.size());
-            chosen.push_back(points[i]);
-            chosenIndex.push_back(int(i));
-        }
-    std::vector<char> seen(best.size(), 0);
+    chosen.reserve(chosenIndex.size());
+    for (int i : chosenIndex) {
+        slot[std::size_t(i)] = int(chosen.size());
+        chosen.push_back(points[std::size_t(i)]);
+    }
+    std::vector<char> seen(std::size_t(cells.count), 0);
     if (chosen.size() < 4) {
         std::fill(seen.begin(), seen.end(), 1);  // too few to span a hull: HPR sees them all
     } else {
@@ -737,17 +747,8 @@ VisibilityModel::~VisibilityModel() = default;
 ViewHull VisibilityModel::signHull(int v, const PointCells* subset) const {
     if (subset) {
         if (subset->cellOf.size() != points_.size()) throw ValueError("signHull: the cells are not of this cloud");
-        // per cell the point nearest C; the visible points come in increasing
-        // index, so the strict test leaves ties to the lowest index
-        std::vector<int> best(std::size_t(subset->count), -1);
-        std::vector<double> bestD2(best.size());
-        for (int i : surfaceVisible_[std::size_t(v)]) {
-            const int c = subset->cellOf[std::size_t(i)];
-            const double d2 = (points_[std::size_t(i)] - views_[v]).squaredNorm();
-            if (best[c] < 0 || d2 < bestD2[c]) { best[c] = i; bestD2[c] = d2; }
-        }
-        best.erase(std::remove(best.begin(), best.end(), -1), best.end());
-        std::sort(best.begin(), best.end());
+        // per cell the visible point nearest C
+        const std::vector<int> best = nearestPerCube(points_, *subset, views_[v], &surfaceVisible_[std::size_t(v)]);
         if (best.size() < 4) return signHull(v);  // too few to span a hull: every point
         PointCloud chosen;
         chosen.reserve(best.size());

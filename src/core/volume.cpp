@@ -350,7 +350,7 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     // corrects what a subset's hull sees just under the surface.
     VolumeSettings used = settings;
     used.signHullCell = signHullCell(settings, sdf.settings().sign);
-    used.surfaceHullCell = sdf.settings().visibility.surfaceCell / shape.voxel;  // as the sdf was built
+    used.surfaceHullCell = sdf.visibility().settings().surfaceCell / shape.voxel;  // as the sdf was built
     std::optional<PointCells> subset;
     if (used.signHullCell > 0) subset = pointCells(sdf.points(), used.signHullCell * shape.voxel);
     signBySweep(leaves, pending, sdf.visibility(), subset ? &*subset : nullptr, *transform, interrupter);
