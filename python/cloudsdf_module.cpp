@@ -214,7 +214,7 @@ sign_hull_cell (voxels; the sign hulls take one point per cube of that
 side; 0: every point, the exact eq. (2); -1: 2 with the solid sign, 0 with
 hpr), surface_hull_cell (voxels; the surface hulls take one point per cube
 of that side where the cloud is dense and exact, `--surface-hull-cell`; 0:
-every point, the exact P_s; -1: 1 with the solid sign, 0 with hpr; a
+every point, the exact P_s; -1: 2 with the solid sign, 0 with hpr; a
 volume records 0 where the cubes were not taken).
 
 Returns a Volume equal to what `read` gives for the file `write` makes.

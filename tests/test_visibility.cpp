@@ -413,6 +413,34 @@ TEST(VisibilityModel, SurfaceFromCubesFallsBackWhereTheyDisagreeOrBuyNothing) {
     EXPECT_LT(VisibilityModel(noisy, VisibilitySettings{}, 1.8).surfaceIndices().size(), noisy.size() * 9 / 10);
 }
 
+TEST(VisibilityModel, SurfaceFromCubesBelowTheGateOnlyWhereTheCloudMeasuresNoNoise) {
+    // Between agreements 0.80 and 0.95 the cloud's noise measure decides. The
+    // exact torus in cubes of 0.03 (about 12 points a cube, a 1,000,000-point
+    // mesh sample's density at 256^3) agrees 0.935 and measures no noise:
+    // taken. A sphere with Gaussian noise 0.01 in cubes of 0.015 agrees 0.86
+    // and measures 0.39: exact.
+    const PointCloud torus = test::randomTorus(80000, 0.6, 0.25, 31), noisy = test::randomSphere(80000, 0.01, 34);
+    const VisibilityModel dense(torus, withSurfaceCell(0.03), 1.8);
+    EXPECT_GT(dense.cubeAgreement(), 0.80);
+    EXPECT_LT(dense.cubeAgreement(), 0.95);
+    EXPECT_EQ(dense.settings().surfaceCell, 0.03);
+    const VisibilityModel exactTorus(torus, VisibilitySettings{}, 1.8);
+    EXPECT_EQ(exactTorus.cubeAgreement(), -1.0);  // not tried
+    EXPECT_LT(countNotIn(exactTorus.surfaceIndices(), dense.surfaceIndices()), torus.size() / 1000);
+
+    const VisibilityModel shell(noisy, withSurfaceCell(0.015), 1.8), exact(noisy, VisibilitySettings{}, 1.8);
+    EXPECT_GT(shell.cubeAgreement(), 0.80);
+    EXPECT_LT(shell.cubeAgreement(), 0.95);
+    EXPECT_EQ(shell.settings().surfaceCell, 0.0);
+    EXPECT_EQ(shell.surfaceIndices(), exact.surfaceIndices());
+
+    // Cubes below the band are tried once more at half the side: in cubes of
+    // 0.1 the torus agrees under 0.80, in cubes of 0.05 0.88.
+    const VisibilityModel coarse(torus, withSurfaceCell(0.1), 1.8);
+    EXPECT_EQ(coarse.settings().surfaceCell, 0.05);
+    EXPECT_GT(coarse.cubeAgreement(), 0.80);
+}
+
 TEST(VisibilityModel, ANoiseFreeSheetOverTheMemoryBudgetFailsClearly) {
     // Every point of a flat sample is a hull vertex from every view off its
     // plane, so the sign hulls hold ~2n facets each: kept all k at once (as

@@ -110,6 +110,16 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
+/// The noise over the local spacing PlaneDistance(points).noise() measures
+/// (the same sampled quadric fits), without fitting every point's plane:
+/// one k-d tree of the points and the fits. About 0.3 s for a million
+/// points on two cores.
+double measureNoise(const PointCloud& points);
+/// Below this noise measure a cloud is exact: mesh samples measure 0 -
+/// 0.0065, Gaussian noise of 6% of the spacing 0.042. PlaneDistance widens
+/// nothing below it (docs/parameters.md, "Noise").
+constexpr double kNoiseFreeRatio = 0.015;
+
 /// The distance a CloudSdf uses, chosen at run time: one object that
 /// answers either eq. (3) or PlaneDistance. Thread-safe. The tangent planes
 /// and spacings are fitted in either mode: the solid sign orients and

@@ -145,7 +145,7 @@ struct VolumeSettings {
     /// The surface hulls' cubes (VisibilitySettings::surfaceCell), in voxels:
     /// P_s from one point per cube and view, all of a seen cube's points
     /// kept, where the cloud is dense and the cubes agree with exact HPR
-    /// (docs/parameters.md, "The surface hulls' subset") {< 0: 1 with the
+    /// (docs/parameters.md, "The surface hulls' subset") {< 0: 2 with the
     /// solid sign, 0 with hpr}; 0: every point (the exact P_s).
     double surfaceHullCell = -1;
 };
@@ -158,7 +158,7 @@ inline double signHullCell(const VolumeSettings& volume, SignMode sign) {
 
 /// The surface hull cell `volume` asks for under `sign` (a volume records it).
 inline double surfaceHullCell(const VolumeSettings& volume, SignMode sign) {
-    return volume.surfaceHullCell >= 0 ? volume.surfaceHullCell : sign == SignMode::Solid ? 1.0 : 0.0;
+    return volume.surfaceHullCell >= 0 ? volume.surfaceHullCell : sign == SignMode::Solid ? 2.0 : 0.0;
 }
 
 struct ConvertSettings {

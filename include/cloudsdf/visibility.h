@@ -187,6 +187,12 @@ public:
 
     /// The settings as used: surfaceCell 0 where the cubes were not taken.
     const VisibilitySettings& settings() const { return settings_; }
+    /// The share of the trial views' cube-seen points their exact hulls see
+    /// too, for the cubes tried last (-1: none were tried). The cubes are
+    /// taken at 0.95 and up, and at 0.80 and up where the cloud measures no
+    /// noise; from 0.6 up, cubes not taken are tried once more at half the
+    /// side (docs/parameters.md, "The surface hulls' subset").
+    double cubeAgreement() const { return cubeAgreement_; }
     const PointCloud& viewpoints() const { return views_; }
     int viewCount() const { return int(views_.size()); }
     double signRadius() const { return signRadius_; }        ///< largest R used for the sign
@@ -204,6 +210,7 @@ private:
     std::vector<double> signR_;                     // per view: the sign hull's flip radius
     std::vector<int> surface_;
     double signRadius_ = 0, surfaceRadius_ = 0, queryRadius_ = 0;
+    double cubeAgreement_ = -1;
     struct Kept;                                    // the k sign hulls, built once by sign()
     std::unique_ptr<Kept> kept_;
 };

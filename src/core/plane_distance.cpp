@@ -148,9 +148,14 @@ double smoothstep(double lo, double hi, double x) {
 /// above 0.035 (Gaussian noise of 6% of the spacing measures 0.042) and
 /// 2.65, smooth steps between.
 double noiseWidening(const NoiseEstimate& e) {
-    return smoothstep(0.015, 0.035, e.ratio) * smoothstep(2.45, 2.65, e.kurtosis);
+    return smoothstep(kNoiseFreeRatio, 0.035, e.ratio) * smoothstep(2.45, 2.65, e.kurtosis);
 }
 }  // namespace
+
+double measureNoise(const PointCloud& points) {
+    if (points.empty()) return 0;
+    return estimateNoise(detail::PointTree(points)).ratio;
+}
 
 struct PlaneDistance::Impl {
     PlaneDistanceSettings settings;

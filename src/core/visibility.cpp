@@ -2,6 +2,7 @@
 
 #include "cloudsdf/error.h"
 #include "cloudsdf/normalize.h"
+#include "cloudsdf/plane_distance.h"
 #include "detail/cell_grid.h"
 #include "detail/lower_hull.h"
 #include "cloudsdf/views.h"
@@ -54,6 +55,17 @@ constexpr double kCullCellsPerFacet = 2.0;
 constexpr int kCubeTrialViews = 2;
 constexpr double kCubeAgreement = 0.95;
 constexpr double kCubeMinDensity = 1.25;
+// Down to this agreement the cubes are taken where the cloud measures no
+// noise: a dense exact sample's cubes hold surface the exact hulls leave
+// to other views (mesh samples at 10 points a cube: 0.91), a noisy one's
+// the points under its front (noisy spheres 0.38-0.91; scans 0.05-0.51)
+constexpr double kCubeAgreementIfExact = 0.80;
+// Cubes that fail the gate from this agreement up are tried once more at
+// half the side (a dense sample on a coarse grid: spot 1M at 128^3 agrees
+// 0.75 in cubes of 2 voxels, 0.84 in cubes of 1); below it a cloud is
+// noisy (scans and noisy spheres: 0.02-0.55 at 2 voxels) and the second
+// try would cost its two cube hulls for nothing
+constexpr double kCubeRetryAgreement = 0.6;
 
 struct QhullResult {
     std::vector<int> vertices;  // input indices (the last one is C), sorted
@@ -677,14 +689,19 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
     signR_.resize(k);
     std::vector<double> surfaceR(k);
     spatialOrder_ = spatialOrder(points);
-    PointCells cells = settings_.surfaceCell > 0 ? pointCells(points, settings_.surfaceCell) : PointCells{};
-    // Fewer than kCubeMinDensity points per cube: the cubes' hull would be
-    // about as large as the points' (a sparse cloud keeps its exact P_s)
-    if (double(cells.count) * kCubeMinDensity > double(points.size())) cells = {};
+    // Cubes of side `cell`; none below kCubeMinDensity points per cube, where
+    // their hull would be about as large as the points' (a sparse cloud
+    // keeps its exact P_s)
+    auto cubesOf = [&](double cell) {
+        PointCells cubes = pointCells(points, cell);
+        if (double(cubes.count) * kCubeMinDensity > double(points.size())) cubes = {};
+        return cubes;
+    };
+    PointCells cells = settings_.surfaceCell > 0 ? cubesOf(settings_.surfaceCell) : PointCells{};
     if (interrupter) interrupter->start("Hidden point removal");
     std::atomic<int> finished{0};
-    // View v's surface hull, exact or from the cubes
-    auto surfaceOf = [&](int v, bool fromCubes) {
+    // View v's surface hull, exact or from `cubes`
+    auto surfaceOf = [&](int v, const PointCells* cubes) {
         const Vec3& c = views_[v];
         // the largest squared distance, then one root: sqrt is monotone and
         // correctly rounded, so the same number as the largest root
@@ -693,9 +710,8 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
         surfaceR[v] = std::sqrt(far2) * std::pow(10.0, s.gammaSurface);
         // The sign hull must contain every later query in its flip sphere.
         signR_[v] = (c.norm() + queryRadius_) * std::pow(10.0, s.gammaSign);
-        return fromCubes ? seenCubes(points, cells, c, surfaceR[v], s.hull, spatialOrder_)
-                         : ViewHull(points, c, surfaceR[v], false, true, nullptr, s.hull, &spatialOrder_)
-                               .visibleIndices();
+        return cubes ? seenCubes(points, *cubes, c, surfaceR[v], s.hull, spatialOrder_)
+                     : ViewHull(points, c, surfaceR[v], false, true, nullptr, s.hull, &spatialOrder_).visibleIndices();
     };
     // The cubes stand in for the points only where they agree: the first
     // two views, both ways, must find nearly every point of a seen cube
@@ -704,27 +720,49 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
     int first = 0;
     if (cells.count > 0) {
         first = std::min(k, kCubeTrialViews);
-        std::vector<std::size_t> agree(first), fromCubes(first);
         tbb::parallel_for(0, first, [&](int v) {
             if (interrupter && interrupter->wasInterrupted(0)) return;
-            const std::vector<int> cubes = surfaceOf(v, true);
-            surfaceVisible_[v] = surfaceOf(v, false);
-            std::vector<int> both;
-            std::set_intersection(cubes.begin(), cubes.end(), surfaceVisible_[v].begin(), surfaceVisible_[v].end(),
-                                  std::back_inserter(both));
-            agree[v] = both.size();
-            fromCubes[v] = cubes.size();
+            surfaceVisible_[v] = surfaceOf(v, nullptr);
             ++finished;
         });
-        const double agreement = double(std::accumulate(agree.begin(), agree.end(), std::size_t(0))) /
-                                 double(std::max<std::size_t>(1, std::accumulate(fromCubes.begin(), fromCubes.end(), std::size_t(0))));
-        if (!(agreement >= kCubeAgreement)) cells = {};
+        // the share of the points `cubes` give the trial views that their
+        // exact hulls see too
+        auto agreementOf = [&](const PointCells& cubes) {
+            std::vector<std::size_t> agree(first), given(first);
+            tbb::parallel_for(0, first, [&](int v) {
+                const std::vector<int> seen = surfaceOf(v, &cubes);
+                std::vector<int> both;
+                std::set_intersection(seen.begin(), seen.end(), surfaceVisible_[v].begin(), surfaceVisible_[v].end(),
+                                      std::back_inserter(both));
+                agree[v] = both.size();
+                given[v] = seen.size();
+            });
+            return double(std::accumulate(agree.begin(), agree.end(), std::size_t(0))) /
+                   double(std::max<std::size_t>(1, std::accumulate(given.begin(), given.end(), std::size_t(0))));
+        };
+        std::optional<double> noise;  // measured once, where the agreement leaves it to the noise
+        auto taken = [&](double agreement) {
+            if (agreement >= kCubeAgreement) return true;
+            if (!(agreement >= kCubeAgreementIfExact)) return false;
+            if (!noise) noise = measureNoise(points);
+            return *noise < kNoiseFreeRatio;
+        };
+        cubeAgreement_ = agreementOf(cells);
+        if (!taken(cubeAgreement_) && cubeAgreement_ >= kCubeRetryAgreement) {
+            PointCells half = cubesOf(settings_.surfaceCell / 2);
+            if (half.count > 0) {
+                cells = std::move(half);
+                settings_.surfaceCell /= 2;
+                cubeAgreement_ = agreementOf(cells);
+            }
+        }
+        if (!taken(cubeAgreement_)) cells = {};
     }
     if (cells.count == 0) settings_.surfaceCell = 0;  // as used
     // One task per view, each hull single-threaded.
     tbb::parallel_for(first, k, [&](int v) {
         if (interrupter && interrupter->wasInterrupted(100 * finished / k)) return;
-        surfaceVisible_[v] = surfaceOf(v, cells.count > 0);
+        surfaceVisible_[v] = surfaceOf(v, cells.count > 0 ? &cells : nullptr);
         ++finished;
     });
     if (interrupter) {

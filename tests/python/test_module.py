@@ -289,10 +289,10 @@ def test_sign_hull_cell_is_the_clis_option_and_is_recorded():
 def test_surface_hull_cell_is_the_clis_option_and_is_recorded():
     rng = np.random.default_rng(7)
     v = rng.normal(size=(30000, 3))
-    pts = v / np.linalg.norm(v, axis=1, keepdims=True)  # about 2 points per cube at 64^3
+    pts = v / np.linalg.norm(v, axis=1, keepdims=True)  # about 9 points per 2-voxel cube at 64^3
     cubes = cloudsdf.convert(pts, resolution=64)
     exact = cloudsdf.convert(pts, resolution=64, surface_hull_cell=0)
-    assert cubes.info()["surface_hull_cell"] == 1.0  # the default with the solid sign, taken
+    assert cubes.info()["surface_hull_cell"] == 2.0  # the default with the solid sign, taken
     assert exact.info()["surface_hull_cell"] == 0.0
     assert cloudsdf.convert(pts, resolution=64, sign="hpr").info()["surface_hull_cell"] == 0.0
     # noise puts a cube's points under its front: the cubes are not taken

@@ -380,7 +380,7 @@ int main(int argc, char** argv) {
     const std::string sampled = "/tmp/cloudsdf-bench-sample-" + std::to_string(getpid()) + ".ply";
     if (scaling) {
         std::printf("scaling: %s sampled uniformly (seed %llu, noise-free), %d views, sign %s, sign hull cell %g "
-                    "voxels, surface hull cell %g voxels where taken, %u hardware threads, median of %d runs\n",
+                    "voxels, surface hull cell %g voxels (or half) where taken, %u hardware threads, median of %d runs\n",
                     scalingMesh.c_str(), (unsigned long long)seed, visibility.views, sign.c_str(), hullCell,
                     surfaceCell, std::thread::hardware_concurrency(),
                     repeat);
@@ -395,7 +395,7 @@ int main(int argc, char** argv) {
     }
 
     std::printf("cloud %s, %d views, eps 0.02, sign %s, gamma sign %.2f, gamma surface %.2f, sign hull cell %g "
-                "voxels, surface hull cell %g voxels where taken, %u hardware threads, median of %d runs\n",
+                "voxels, surface hull cell %g voxels (or half) where taken, %u hardware threads, median of %d runs\n",
                 cloudPath.c_str(), visibility.views, sign.c_str(), visibility.gammaSign, visibility.gammaSurface,
                 hullCell, surfaceCell,
                 std::thread::hardware_concurrency(), repeat);

@@ -48,8 +48,9 @@ void bindConvert(CLI::App& app, ConvertOptions& o) {
     app.add_option("--surface-hull-cell", s.volume.surfaceHullCell,
                    "voxels: each view's surface hull takes one point per cube of this side, and a "
                    "cube whose point is seen gives all its points to the distance; taken only where "
-                   "the first two views agree with every point's hulls, as on a dense noise-free "
-                   "cloud (0: every point, the paper's P_s; -1: 1 with --sign solid, 0 with hpr)")
+                   "the first two views agree with every point's hulls, or nearly and the cloud measures "
+                   "no noise, as on a dense mesh sample (0: every point, the paper's P_s; -1: 2 with "
+                   "--sign solid, 0 with hpr)")
         ->capture_default_str()->check(CLI::Range(-1.0, 16.0));
     app.add_option("--filter-neighbors", s.sdf.filterSettings.neighbors,
                    "statistical outlier removal: neighbours averaged")
