@@ -175,7 +175,7 @@ TEST(PlaneDistance, MeasuresTheNoiseOfACloudAndNotItsShape) {
         const PlaneDistance d(exact);
         EXPECT_LT(d.noise(), 0.005) << exact.size();
         EXPECT_EQ(d.widening(), 1.0);
-        EXPECT_EQ(measureNoise(exact), d.noise());  // the same fits without the planes
+        EXPECT_NEAR(measureNoise(exact), d.noise(), 1e-12);  // the same fits, neighbours from a grid
         EXPECT_LT(measureNoise(exact), kNoiseFreeRatio);
         EXPECT_EQ(d.settings().queryNeighbors, PlaneDistanceSettings{}.queryNeighbors);
         EXPECT_EQ(d.settings().weightWidth, PlaneDistanceSettings{}.weightWidth);
@@ -187,7 +187,7 @@ TEST(PlaneDistance, MeasuresTheNoiseOfACloudAndNotItsShape) {
     EXPECT_GT(d.noise(), 0.035);
     EXPECT_LT(d.noise(), 0.06);
     EXPECT_EQ(d.widening(), 2.0);
-    EXPECT_EQ(measureNoise(noisy), d.noise());
+    EXPECT_NEAR(measureNoise(noisy), d.noise(), 1e-9 * d.noise());
     EXPECT_EQ(measureNoise(PointCloud{}), 0.0);
     EXPECT_EQ(d.settings().queryNeighbors, 2 * PlaneDistanceSettings{}.queryNeighbors);
     EXPECT_EQ(d.settings().weightWidth, 2 * PlaneDistanceSettings{}.weightWidth);

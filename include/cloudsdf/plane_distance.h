@@ -111,9 +111,9 @@ private:
 };
 
 /// The noise over the local spacing PlaneDistance(points).noise() measures
-/// (the same sampled quadric fits), without fitting every point's plane:
-/// one k-d tree of the points and the fits. About 0.3 s for a million
-/// points on two cores.
+/// (the same sampled quadric fits, to rounding), without fitting every
+/// point's plane: the fits' neighbours from a grid of the points (0.05 s
+/// for 100,000 points, 0.2 s for 1,000,000).
 double measureNoise(const PointCloud& points);
 /// Below this noise measure a cloud is exact: mesh samples measure 0 -
 /// 0.0065, Gaussian noise of 6% of the spacing 0.042. PlaneDistance widens

@@ -104,6 +104,9 @@ private:
              const std::vector<int>* spatialOrder, double cellsPerFacet);
     Vec3 flip(const Vec3& x) const;                   // relative to C
     bool seesFlipped(const Vec3& y) const;            // y = flip(x)
+    // seesFlipped(y) for y in front of C (y.e0 > 0) whose gnomonic
+    // coordinates u = y.e1 / y.e0, v = y.e2 / y.e0 in this view's frame are known
+    bool seesProjected(const Vec3& y, double u, double v) const;
     /// `farVertices`: the far facets' vertices, projected (sorted in place)
     void buildInnerRadii(std::vector<std::pair<double, double>>& farVertices, double extent);
     bool insidePlane(const Plane& p, const Vec3& y) const;

@@ -1,6 +1,7 @@
 #include "cloudsdf/plane_distance.h"
 
 #include "cloudsdf/error.h"
+#include "detail/cell_grid.h"
 #include "detail/point_tree.h"
 
 #include <Eigen/Eigenvalues>
@@ -87,10 +88,13 @@ struct NoiseEstimate {
 /// after the fit) from two sheets closer than the spacing, such as both
 /// faces of a thin plate, whose residuals are about +- half their gap (1.9 -
 /// 2.4): an RMS alone would call them noise. docs/parameters.md, "Noise".
-NoiseEstimate estimateNoise(const detail::PointTree& tree) {
+/// `nearest(i, k, idx, d2)`: the k nearest points to point i (itself
+/// among them), nearest first, as PointTree::nearest gives them; returns
+/// how many were found.
+template <class Nearest>
+NoiseEstimate estimateNoise(const PointCloud& points, const Nearest& nearest) {
     constexpr int kSmall = 10, kLarge = 20;
     constexpr double kNoiseGrowth = 1.17, kShapeGrowth = 8.0;
-    const PointCloud& points = tree.points();
     const std::size_t n = points.size();
     if (n < std::size_t(kLarge + 1)) return {};
     // a fixed, thread-independent sample: every stride-th point
@@ -104,7 +108,7 @@ NoiseEstimate estimateNoise(const detail::PointTree& tree) {
         Eigen::VectorXd r;
         for (std::size_t s = range.begin(); s != range.end(); ++s) {
             const std::size_t i = s * stride;
-            if (tree.nearest(points[i], kLarge + 1, idx, d2) != kLarge + 1) continue;
+            if (nearest(i, std::size_t(kLarge + 1), idx, d2) != std::size_t(kLarge + 1)) continue;
             const double h = std::sqrt(d2[kSmall]) * std::sqrt(M_PI / kSmall);
             if (!(h > 0)) continue;
             for (const int k : {kSmall, kLarge}) {
@@ -150,11 +154,40 @@ double smoothstep(double lo, double hi, double x) {
 double noiseWidening(const NoiseEstimate& e) {
     return smoothstep(kNoiseFreeRatio, 0.035, e.ratio) * smoothstep(2.45, 2.65, e.kurtosis);
 }
+
+NoiseEstimate estimateNoise(const detail::PointTree& tree) {
+    return estimateNoise(tree.points(), [&](std::size_t i, std::size_t k, std::uint32_t* idx, double* d2) {
+        return tree.nearest(tree.points()[i], k, idx, d2);
+    });
+}
 }  // namespace
 
 double measureNoise(const PointCloud& points) {
     if (points.empty()) return 0;
-    return estimateNoise(detail::PointTree(points)).ratio;
+    // The sampled points' neighbours from a grid instead of a k-d tree of
+    // every point: the tree took 0.5 s to build for 1,000,000 points, on
+    // one core. A cell of about 20 points on a surface (sqrt(30 / n) of the
+    // box for a surface of 1-6 times a face's area); the k nearest are
+    // exact once k lie within the radius searched, doubled until they do.
+    Vec3 lo = points[0], hi = points[0];
+    for (const Vec3& p : points) { lo = lo.cwiseMin(p); hi = hi.cwiseMax(p); }
+    const double extent = (hi - lo).maxCoeff();
+    const double cell = extent > 0 ? extent * std::sqrt(30.0 / double(points.size())) : 1.0;
+    const detail::CellGrid grid(points, cell);
+    const auto nearest = [&](std::size_t i, std::size_t k, std::uint32_t* idx, double* d2) {
+        detail::CellGrid::Neighbours found;
+        for (double r = cell;; r *= 2) {
+            grid.within(points[i], r, found);
+            if (found.size() >= k || !(r < 4 * extent)) break;
+        }
+        // nearest first, ties to the lower index: an order of its own
+        const std::size_t m = std::min(k, found.size());
+        std::partial_sort(found.begin(), found.begin() + std::ptrdiff_t(m), found.end(),
+                          [](const auto& a, const auto& b) { return a.second < b.second || (a.second == b.second && a.first < b.first); });
+        for (std::size_t j = 0; j < m; ++j) { idx[j] = found[j].first; d2[j] = found[j].second; }
+        return m;
+    };
+    return estimateNoise(points, nearest).ratio;
 }
 
 struct PlaneDistance::Impl {

@@ -57,8 +57,9 @@ constexpr double kCubeAgreement = 0.95;
 constexpr double kCubeMinDensity = 1.25;
 // Down to this agreement the cubes are taken where the cloud measures no
 // noise: a dense exact sample's cubes hold surface the exact hulls leave
-// to other views (mesh samples at 10 points a cube: 0.91), a noisy one's
-// the points under its front (noisy spheres 0.38-0.91; scans 0.05-0.51)
+// to other views (mesh samples at 10 points a cube: 0.84-0.91), a noisy
+// one's the points under its front (in 1-voxel cubes at 256^3: noisy
+// spheres 0.38-0.91, scans 0.05-0.51)
 constexpr double kCubeAgreementIfExact = 0.80;
 // Cubes that fail the gate from this agreement up are tried once more at
 // half the side (a dense sample on a coarse grid: spot 1M at 128^3 agrees
@@ -245,6 +246,11 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
     std::vector<int> candidates;
     if (cull && n > 4 * kCullMinPoints) {
         std::vector<char> isRep(n, 0);
+        // the flipped points' gnomonic coordinates (by slot), where the
+        // direction cells computed them: the subset's hull, in the same
+        // frame, takes them instead of dividing again
+        std::vector<double> pu, pv;
+        std::vector<char> inFront;
         if (likelyVertices) {
             for (int i : *likelyVertices)
                 if (i >= 0 && i < n) isRep[i] = 1;
@@ -254,9 +260,12 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
             std::vector<double> bestRho(best.size(), -1.0);
             // cone of the cloud as seen from C, in gnomonic coordinates
             double uMin = 1e300, uMax = -1e300, vMin = 1e300, vMax = -1e300;
-            std::vector<double> pu(n), pv(n);
+            pu.resize(n);
+            pv.resize(n);
+            inFront.resize(n);
             for (int s = 0; s < n; ++s) {
                 const double a = flippedPoints[s].dot(e0_);
+                inFront[s] = a > 0;
                 pu[s] = a > 0 ? flippedPoints[s].dot(e1_) / a : 0;
                 pv[s] = a > 0 ? flippedPoints[s].dot(e2_) / a : 0;
                 uMin = std::min(uMin, pu[s]); uMax = std::max(uMax, pu[s]);
@@ -282,8 +291,13 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
             ViewHull coarse(reps, view, radius, true, false, nullptr, algorithm, nullptr, kCullCellsPerFacet);
             if (!coarse.flat()) {
                 std::vector<int> outside;
-                for (int s = 0; s < n; ++s)
-                    if (!isRep[at(s)] && coarse.seesFlipped(flippedPoints[s])) outside.push_back(at(s));
+                const bool projected = !pu.empty();
+                for (int s = 0; s < n; ++s) {
+                    if (isRep[at(s)]) continue;
+                    const bool seen = projected ? !inFront[s] || coarse.seesProjected(flippedPoints[s], pu[s], pv[s])
+                                                : coarse.seesFlipped(flippedPoints[s]);
+                    if (seen) outside.push_back(at(s));
+                }
                 if (ordered) std::sort(outside.begin(), outside.end());
                 if (outside.empty()) {
                     // Nothing outside the subset's hull: it is the hull.
@@ -499,7 +513,11 @@ bool ViewHull::seesFlipped(const Vec3& y) const {
     if (flat_ || gridN_ == 0) return true;
     const double a = y.dot(e0_);
     if (!(a > 0)) return true;  // behind C: outside the hull's cone
-    const double u = y.dot(e1_) / a, v = y.dot(e2_) / a;
+    return seesProjected(y, y.dot(e1_) / a, y.dot(e2_) / a);
+}
+
+bool ViewHull::seesProjected(const Vec3& y, double u, double v) const {
+    if (flat_ || gridN_ == 0) return true;
     const int i = int(std::floor((u - u0_) * cellInv_));
     const int j = int(std::floor((v - v0_) * cellInv_));
     if (i < 0 || j < 0 || i >= gridN_ || j >= gridN_) return true;
@@ -715,8 +733,9 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
     };
     // The cubes stand in for the points only where they agree: the first
     // two views, both ways, must find nearly every point of a seen cube
-    // visible (mesh samples measure 97-100%; a noisy scan's cubes also hold
-    // the points under its front: 5-25%). Those views keep their exact answer.
+    // visible, or most of them on a cloud that measures no noise (mesh
+    // samples: 84-99%; a noisy scan's cubes also hold the points under its
+    // front: 2-25%). Those views keep their exact answer.
     int first = 0;
     if (cells.count > 0) {
         first = std::min(k, kCubeTrialViews);

@@ -31,19 +31,24 @@ private:
 
 /// body(begin, end) over [0, n) in parallel chunks of `grain`, polling the
 /// interrupter before each chunk; `percent`: tell it the share done (false:
-/// -1, inside a phase that reports its own).
+/// -1, inside a phase that reports its own). The share counts the chunks
+/// finished, not where a chunk starts: threads work on distant parts of
+/// the range at once, and a progress line fed their starts jumped back and
+/// forth (95%, 98%, 95% ...).
 /// @throw Interrupted
 template <class Body>
 void parallelPolled(openvdb::util::NullInterrupter* interrupter, std::size_t n, std::size_t grain,
                     bool percent, const Body& body) {
     std::atomic<bool> cancelled{false};
+    std::atomic<std::size_t> done{0};
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain), [&](const tbb::blocked_range<std::size_t>& r) {
         if (cancelled) return;
-        if (interrupter && interrupter->wasInterrupted(percent ? int(100.0 * double(r.begin()) / double(n)) : -1)) {
+        if (interrupter && interrupter->wasInterrupted(percent ? int(100.0 * double(done.load()) / double(n)) : -1)) {
             cancelled = true;
             return;
         }
         body(r.begin(), r.end());
+        done += r.size();
     });
     if (cancelled) throw Interrupted();
 }

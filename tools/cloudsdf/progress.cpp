@@ -49,11 +49,14 @@ void Progress::end() {
 }
 
 bool Progress::wasInterrupted(int percent) {
-    if (!quiet_ && tty_ && percent >= 0 && percent != lastPercent_) {
+    // Threads poll out of order: within a phase the line only moves forward.
+    if (!quiet_ && tty_ && percent > lastPercent_) {
         std::lock_guard<std::mutex> lock(gPrintMutex);
-        lastPercent_ = percent;
-        std::fprintf(stderr, "\r\033[K%s %3d%%", task_.c_str(), percent);
-        std::fflush(stderr);
+        if (percent > lastPercent_) {
+            lastPercent_ = percent;
+            std::fprintf(stderr, "\r\033[K%s %3d%%", task_.c_str(), percent);
+            std::fflush(stderr);
+        }
     }
     return gInterrupted.load();
 }

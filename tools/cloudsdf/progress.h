@@ -4,6 +4,7 @@
 // phase reports ("Loading plant.ply [done, 120 ms : 70870 points]").
 #include <openvdb/util/NullInterrupter.h>
 
+#include <atomic>
 #include <chrono>
 #include <string>
 
@@ -27,7 +28,7 @@ private:
     bool quiet_;
     bool tty_;
     std::string task_;
-    int lastPercent_ = -1;
+    std::atomic<int> lastPercent_{-1};  // polled from every worker thread
     std::string phase_;
     std::chrono::steady_clock::time_point phaseStart_;
 };
