@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 namespace cloudsdf {
 
@@ -172,12 +173,21 @@ double measureNoise(const PointCloud& points) {
     Vec3 lo = points[0], hi = points[0];
     for (const Vec3& p : points) { lo = lo.cwiseMin(p); hi = hi.cwiseMax(p); }
     const double extent = (hi - lo).maxCoeff();
-    const double cell = extent > 0 ? extent * std::sqrt(30.0 / double(points.size())) : 1.0;
-    const detail::CellGrid grid(points, cell);
+    double cell = extent > 0 ? extent * std::sqrt(30.0 / double(points.size())) : 1.0;
+    // A cloud gathered in a corner of its box (a few far points) crowds the
+    // cells; smaller ones then, as a surface's points per cell go as the
+    // cell's square, lest every query scan most of the cloud.
+    std::optional<detail::CellGrid> grid;
+    for (int tries = 0;; ++tries) {
+        grid.emplace(points, cell);
+        const double perCell = double(points.size()) / double(std::max<std::size_t>(1, grid->cellCount()));
+        if (perCell <= 200 || tries == 4) break;
+        cell *= std::sqrt(20.0 / perCell);
+    }
     const auto nearest = [&](std::size_t i, std::size_t k, std::uint32_t* idx, double* d2) {
         detail::CellGrid::Neighbours found;
         for (double r = cell;; r *= 2) {
-            grid.within(points[i], r, found);
+            grid->within(points[i], r, found);
             if (found.size() >= k || !(r < 4 * extent)) break;
         }
         // nearest first, ties to the lower index: an order of its own
