@@ -22,11 +22,18 @@ foreach(src ${CLOUDSDF_TEST_SOURCES})
   add_dependencies(${name} cloudsdf_cli)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
+# The filter's test compares with PCL's own class, which libcloudsdf.a leaves
+# out of the programs that link it (src/detail/pcl_reference.h).
+target_sources(test_filter PRIVATE $<TARGET_OBJECTS:cloudsdf_pcl>)
 
 # Smoke tests of the program itself.
 add_test(NAME cli.help COMMAND cloudsdf_cli --help)
 add_test(NAME cli.version COMMAND cloudsdf_cli --version)
 set_tests_properties(cli.version PROPERTIES PASS_REGULAR_EXPRESSION "${PROJECT_VERSION}")
+# The program starts without PCL: loading it cost 32 ms of every command
+# (src/detail/pcl_reference.h). Fails if a change pulls PCL back in.
+add_test(NAME cli.starts_without_pcl
+         COMMAND sh -c "ldd \"$1\" | grep libpcl && exit 1; ldd \"$1\" | grep -q libopenvdb" sh $<TARGET_FILE:cloudsdf_cli>)
 add_test(NAME cli.bad_input COMMAND cloudsdf_cli convert /nonexistent.ply -o ${CMAKE_CURRENT_BINARY_DIR}/never.vdb)
 set_tests_properties(cli.bad_input PROPERTIES WILL_FAIL TRUE)
 

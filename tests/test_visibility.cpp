@@ -75,6 +75,38 @@ TEST(ViewHull, FastSignTestAgreesWithEveryFacetOnRandomPoints) {
     }
 }
 
+TEST(ViewHull, AFacetHintChangesNoAnswer) {
+    // Random samples (with and without noise) and queries both coherent (a
+    // row of voxels through the shape, as the volume asks them) and
+    // scattered; the hint starts empty, stale from another hull, or wild.
+    const PointCloud clouds[] = {randomSphere(5000, 0, 21), randomSphere(5000, 0.01, 22),
+                                 randomTorus(6000, 0.7, 0.3, 23)};
+    PointCloud rows;
+    for (int j = 0; j < 40; ++j)
+        for (int i = 0; i < 40; ++i)
+            for (int k = 0; k < 64; ++k) rows.emplace_back(-1.0 + i / 20.0, -1.0 + j / 20.0, -1.2 + k / 26.0);
+    const PointCloud scattered = randomInBox(20000, 1.3, 12);
+    for (const PointCloud& cloud : clouds) {
+        const ViewHull other(cloud, Vec3(0, 0, -2), 20.0);
+        for (const Vec3& c : fibonacciSphere(6, 2.0)) {
+            const ViewHull hull(cloud, c, 20.0 * (c.norm() + 1.4));
+            ASSERT_FALSE(hull.flat());
+            for (const PointCloud* queries : {static_cast<const PointCloud*>(&rows), &scattered})
+                for (std::uint32_t start : {~0u, 0u, 7u, std::uint32_t(other.facetCount() / 2), 1u << 30}) {
+                    std::uint32_t hint = start;
+                    int hidden = 0, seen = 0;
+                    for (const Vec3& x : *queries) {
+                        const bool answer = hull.sees(x);
+                        ASSERT_EQ(hull.sees(x, hint), answer) << "view " << c.transpose() << " x " << x.transpose();
+                        (answer ? seen : hidden) += 1;
+                    }
+                    EXPECT_GT(hidden, 100);  // both answers asked
+                    EXPECT_GT(seen, 100);
+                }
+        }
+    }
+}
+
 TEST(ViewHull, CullingBeforeQhullChangesNothing) {
     // a noisy torus: a thick shell with many hidden points
     PointCloud cloud = torusCloud(20000, 0.7, 0.25);

@@ -24,8 +24,10 @@ struct OutlierFilterSettings {
     // tutorial values, remove the upper 12-16% of every outlier-free cloud.
 
     /// Who computes it. Both give the same inliers; PclClass is
-    /// pcl::StatisticalOutlierRemoval itself (one thread), Parallel the same
-    /// statistic with PCL's kd-tree searched from all TBB threads {Parallel}
+    /// pcl::StatisticalOutlierRemoval itself (one thread; in libcloudsdf.so,
+    /// not in programs that link libcloudsdf.a without its PCL unit:
+    /// src/detail/pcl_reference.h), Parallel the same statistic over the
+    /// same floats with nanoflann's kd-tree, from all TBB threads {Parallel}
     enum class Implementation { Parallel, PclClass } implementation = Implementation::Parallel;
 };
 

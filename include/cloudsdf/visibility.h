@@ -67,6 +67,10 @@ public:
     /// True when x (normalized units, |x - C| < R) is visible from C, i.e.
     /// its flipped image is not strictly inside the hull. Thread-safe.
     bool sees(const Vec3& x) const;
+    /// The same answer, faster for a run of nearby queries: the far facet
+    /// the last one left the hull through is tried first. `facetHint`
+    /// starts as any value (~0u: none) and is this hull's own, one per run.
+    bool sees(const Vec3& x, std::uint32_t& facetHint) const;
 
     /// The same answer from every facet plane, for tests: O(F).
     bool seesBruteForce(const Vec3& x) const;
@@ -103,10 +107,11 @@ private:
              const std::vector<int>* likelyVertices, HullAlgorithm algorithm,
              const std::vector<int>* spatialOrder, double cellsPerFacet);
     Vec3 flip(const Vec3& x) const;                   // relative to C
-    bool seesFlipped(const Vec3& y) const;            // y = flip(x)
+    // sees() of y = flip(x); `facetHint` as in sees(x, facetHint) (null: none)
+    bool seesFlipped(const Vec3& y, std::uint32_t* facetHint) const;
     // seesFlipped(y) for y in front of C (y.e0 > 0) whose gnomonic
     // coordinates u = y.e1 / y.e0, v = y.e2 / y.e0 in this view's frame are known
-    bool seesProjected(const Vec3& y, double u, double v) const;
+    bool seesProjected(const Vec3& y, double u, double v, std::uint32_t* facetHint) const;
     /// `farVertices`: the far facets' vertices, projected (sorted in place)
     void buildInnerRadii(std::vector<std::pair<double, double>>& farVertices, double extent);
     bool insidePlane(const Plane& p, const Vec3& y) const;

@@ -5,6 +5,7 @@
 #include "detail/point_tree.h"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -46,23 +47,35 @@ Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> neighbourhoodPca(const PointCloud
     return eig;
 }
 
+/// What a quadric fit computes in, kept from one fit to the next of the
+/// same size: a fresh QR and its matrices made a dozen allocations a fit,
+/// 4% of a Corn50 convert (docs/performance.md, Session 20). The same
+/// Eigen types and calls as a fresh one, so the same numbers.
+struct QuadricFit {
+    Eigen::MatrixXd a;
+    Eigen::VectorXd z, residual;
+    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr;
+};
+
 /// Least-squares height field z = c0 + c1 x + c2 y + c3 x^2 + c4 xy + c5 y^2
 /// over points idx[0..found) around `origin`, in the PCA frame (normal = the
-/// first column), in units of h. `rss`: the residual sum of squares.
+/// first column), in units of h. `rss`: the residual sum of squares; the
+/// residuals are left in fit.residual.
 Eigen::Matrix<double, 6, 1> fitQuadric(const PointCloud& points, const std::uint32_t* idx, std::size_t found,
                                        const Vec3& origin, const Eigen::Matrix3d& frame, double h, double& rss,
-                                       Eigen::VectorXd* residual = nullptr) {
-    Eigen::MatrixXd a(found, 6);
-    Eigen::VectorXd z(found);
+                                       QuadricFit& fit) {
+    Eigen::MatrixXd& a = fit.a;
+    Eigen::VectorXd& z = fit.z;
+    a.resize(Eigen::Index(found), 6);
+    z.resize(Eigen::Index(found));
     for (std::size_t j = 0; j < found; ++j) {
         const Vec3 q = frame.transpose() * (points[idx[j]] - origin) / h;
         a.row(j) << 1, q[1], q[2], q[1] * q[1], q[1] * q[2], q[2] * q[2];
         z[j] = q[0];
     }
-    const Eigen::Matrix<double, 6, 1> c = a.colPivHouseholderQr().solve(z);
-    const Eigen::VectorXd r = z - a * c;
-    rss = r.squaredNorm();
-    if (residual) *residual = r;
+    const Eigen::Matrix<double, 6, 1> c = fit.qr.compute(a).solve(z);
+    fit.residual = z - a * c;
+    rss = fit.residual.squaredNorm();
     return c;
 }
 
@@ -106,7 +119,7 @@ NoiseEstimate estimateNoise(const PointCloud& points, const Nearest& nearest) {
                       [&](const tbb::blocked_range<std::size_t>& range) {
         std::uint32_t idx[kLarge + 1];
         double d2[kLarge + 1];
-        Eigen::VectorXd r;
+        QuadricFit fits[2];  // one of each size
         for (std::size_t s = range.begin(); s != range.end(); ++s) {
             const std::size_t i = s * stride;
             if (nearest(i, std::size_t(kLarge + 1), idx, d2) != std::size_t(kLarge + 1)) continue;
@@ -116,10 +129,12 @@ NoiseEstimate estimateNoise(const PointCloud& points, const Nearest& nearest) {
                 const std::size_t size = k + 1;
                 const auto eig = neighbourhoodPca(points, idx, size);
                 double rss = 0;
-                const auto c = fitQuadric(points, idx, size, points[i], eig.eigenvectors(), h, rss, &r);
+                QuadricFit& fit = fits[k == kLarge];
+                const auto c = fitQuadric(points, idx, size, points[i], eig.eigenvectors(), h, rss, fit);
                 if (!c.allFinite() || !std::isfinite(rss)) continue;
                 (k == kSmall ? small : large)[s] = std::sqrt(rss / double(size - 6));
-                if (k == kLarge && rss > 0) fourth[s] = (r.array() / std::sqrt(rss / double(size))).pow(4).sum();
+                if (k == kLarge && rss > 0)
+                    fourth[s] = (fit.residual.array() / std::sqrt(rss / double(size))).pow(4).sum();
             }
         }
     });
@@ -257,6 +272,7 @@ PlaneDistance::PlaneDistance(const PointCloud& points, const PlaneDistanceSettin
                       [&](const tbb::blocked_range<std::size_t>& range) {
         std::vector<std::uint32_t> idx(kNormal + 1);
         std::vector<double> d2(kNormal + 1);
+        QuadricFit fit;
         for (std::size_t r = range.begin(); r != range.end(); ++r) {
             const std::size_t i = order[r];  // each point's own results: any order gives the same
             if (k < 1) continue;
@@ -275,7 +291,7 @@ PlaneDistance::PlaneDistance(const PointCloud& points, const PlaneDistanceSettin
                 const double hi = impl_->spacing[i];
                 double rss = 0;
                 const Eigen::Matrix3d& f = eig.eigenvectors();
-                const auto c = fitQuadric(points, idx.data(), found, points[i], f, hi, rss);
+                const auto c = fitQuadric(points, idx.data(), found, points[i], f, hi, rss, fit);
                 if (!c.allFinite()) continue;
                 Impl::Quadric& q = impl_->quadric[i];
                 q.offset = std::clamp(c[0], -1.0, 1.0) * hi;

@@ -292,10 +292,11 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
             if (!coarse.flat()) {
                 std::vector<int> outside;
                 const bool projected = !pu.empty();
+                std::uint32_t facet = ~0u;  // the last query's (spatial order: mostly the next one's too)
                 for (int s = 0; s < n; ++s) {
                     if (isRep[at(s)]) continue;
-                    const bool seen = projected ? !inFront[s] || coarse.seesProjected(flippedPoints[s], pu[s], pv[s])
-                                                : coarse.seesFlipped(flippedPoints[s]);
+                    const bool seen = projected ? !inFront[s] || coarse.seesProjected(flippedPoints[s], pu[s], pv[s], &facet)
+                                                : coarse.seesFlipped(flippedPoints[s], &facet);
                     if (seen) outside.push_back(at(s));
                 }
                 if (ordered) std::sort(outside.begin(), outside.end());
@@ -506,17 +507,35 @@ void ViewHull::buildInnerRadii(std::vector<std::pair<double, double>>& p, double
 
 bool ViewHull::sees(const Vec3& x) const {
     if (flat_ || gridN_ == 0) return true;
-    return seesFlipped(flip(x));
+    return seesFlipped(flip(x), nullptr);
 }
 
-bool ViewHull::seesFlipped(const Vec3& y) const {
+bool ViewHull::sees(const Vec3& x, std::uint32_t& facetHint) const {
     if (flat_ || gridN_ == 0) return true;
+    return seesFlipped(flip(x), &facetHint);
+}
+
+bool ViewHull::seesFlipped(const Vec3& y, std::uint32_t* facetHint) const {
     const double a = y.dot(e0_);
     if (!(a > 0)) return true;  // behind C: outside the hull's cone
-    return seesProjected(y, y.dot(e1_) / a, y.dot(e2_) / a);
+    return seesProjected(y, y.dot(e1_) / a, y.dot(e2_) / a, facetHint);
 }
 
-bool ViewHull::seesProjected(const Vec3& y, double u, double v) const {
+bool ViewHull::seesProjected(const Vec3& y, double u, double v, std::uint32_t* facetHint) const {
+    auto holds = [u, v](const FarFacet& f) {
+        return f.a[0] * u + f.b[0] * v + f.c[0] >= -kEdgeTolerance &&
+               f.a[1] * u + f.b[1] * v + f.c[1] >= -kEdgeTolerance &&
+               f.a[2] * u + f.b[2] * v + f.c[2] >= -kEdgeTolerance;
+    };
+    // Neighbouring queries mostly leave through the same facet, so the last
+    // one's is tried first: 4.7 facet tests a query become 1.4 on spot's
+    // sign hulls (docs/performance.md, Session 20). Any facet whose
+    // projection holds (u, v) gives the answer below: where two do, (u, v)
+    // lies within kEdgeTolerance of their shared edge, where both planes
+    // cross the ray within rounding of each other, far inside the plane
+    // tolerance.
+    if (facetHint && *facetHint < far_.size() && holds(far_[*facetHint]))
+        return !insidePlane(far_[*facetHint].plane, y);
     if (flat_ || gridN_ == 0) return true;
     const int i = int(std::floor((u - u0_) * cellInv_));
     const int j = int(std::floor((v - v0_) * cellInv_));
@@ -525,10 +544,10 @@ bool ViewHull::seesProjected(const Vec3& y, double u, double v) const {
     if (y.squaredNorm() < cellInner2_[cell]) return false;
     for (std::uint32_t k = cellStart_[cell]; k < cellStart_[cell + 1]; ++k) {
         const FarFacet& f = far_[cellFacets_[k]];
-        if (f.a[0] * u + f.b[0] * v + f.c[0] >= -kEdgeTolerance &&
-            f.a[1] * u + f.b[1] * v + f.c[1] >= -kEdgeTolerance &&
-            f.a[2] * u + f.b[2] * v + f.c[2] >= -kEdgeTolerance)
+        if (holds(f)) {
+            if (facetHint) *facetHint = cellFacets_[k];
             return !insidePlane(f.plane, y);
+        }
     }
     return true;  // the ray from C misses every far facet: outside the cone
 }

@@ -219,6 +219,8 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
         std::vector<std::optional<ViewHull>> hulls(m);
         tbb::parallel_for(0, m, [&](int j) { hulls[j].emplace(visibility.signHull(order[first + j], subset)); });
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, open.size(), 4), [&](const auto& range) {
+            // per hull, the facet its last query left through (ViewHull::sees)
+            std::vector<std::uint32_t> facetHint(hulls.size(), ~0u);
             for (std::size_t i = range.begin(); i != range.end(); ++i) {
                 const FloatTree::LeafNodeType& leaf = leaves.leaf(open[i]);
                 PendingSign& p = pending[open[i]];
@@ -229,7 +231,8 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
                 };
                 const Vec3 pad = Vec3::Constant(1e-9);
                 const Vec3 lo = centre(leaf.origin()) - pad, hi = centre(leaf.origin() + Coord(7)) + pad;
-                for (const auto& hull : hulls) {
+                for (std::size_t h = 0; h < hulls.size(); ++h) {
+                    const auto& hull = hulls[h];
                     if (p.unseen.isOff()) break;
                     if (hull->hidesBox(lo, hi)) continue;  // no voxel of the leaf is seen from here
                     // Near the surface a leaf is rarely hidden whole, but its
@@ -245,7 +248,7 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
                             if (hull->hidesBox(centre(first) - pad, centre(first + Coord(3)) + pad)) hidden |= 1u << q;
                         }
                         if (hidden >> q & 1) continue;
-                        if (hull->sees(centre(leaf.offsetToGlobalCoord(n)))) p.unseen.setOff(n);
+                        if (hull->sees(centre(leaf.offsetToGlobalCoord(n)), facetHint[h])) p.unseen.setOff(n);
                     }
                 }
             }

@@ -1,8 +1,8 @@
 #pragma once
 // nanoflann's k-d tree over a PointCloud it owns: the one index of points
 // that dist(x) (plane_distance.cpp) and the samples beyond the band
-// (sample.cpp) search. (The outlier filter searches PCL's float copy of the
-// cloud with its own adaptor: src/core/pcl/filter.cpp.)
+// (sample.cpp) search. (The outlier filter searches a float copy of the
+// cloud, as PCL has it, with its own adaptor: src/core/filter.cpp.)
 #include "cloudsdf/cloud.h"
 
 #include <nanoflann.hpp>

@@ -1,23 +1,22 @@
 // Stage 1: noise removal with PCL's statistical outlier removal, as in the
-// paper: PCL's class, or its statistic computed with nanoflann's kd-tree on
-// all cores (the default; the same inliers). PCL works in float; the decision (inlier or not) is taken on the
-// float copy, but the points returned are the caller's doubles, picked by
-// index, so filtering never costs precision.
+// paper: PCL's class (src/core/pcl/filter_pcl.cpp), or its statistic
+// computed with nanoflann's kd-tree on all cores (the default; the same
+// inliers, and no PCL in the program: detail/pcl_reference.h). PCL works in
+// float; the decision (inlier or not) is taken on the float copy, but the
+// points returned are the caller's doubles, picked by index, so filtering
+// never costs precision.
 #include "cloudsdf/filter.h"
 
 #include "cloudsdf/error.h"
+#include "detail/pcl_reference.h"
 #include "detail/point_tree.h"
-#include "quiet_pcl.h"
-
-#include <pcl/filters/statistical_outlier_removal.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
 
 #include <nanoflann.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -30,25 +29,25 @@ namespace {
 // statement for statement, with the k-nearest-neighbour searches (all of its
 // cost) spread over TBB threads: the same float and double arithmetic in the
 // same order, so the same inliers (tests/test_filter.cpp compares).
-// nanoflann's view of the float copy PCL's class searches.
+// nanoflann's view of the float copy PCL's class searches (PointXYZ's x, y, z).
 struct FloatCloud {
-    const pcl::PointCloud<pcl::PointXYZ>& cloud;
+    const std::vector<std::array<float, 3>>& cloud;
     std::size_t kdtree_get_point_count() const { return cloud.size(); }
-    float kdtree_get_pt(std::size_t i, std::size_t d) const { return cloud[i].data[d]; }
+    float kdtree_get_pt(std::size_t i, std::size_t d) const { return cloud[i][d]; }
     template <class Box> bool kdtree_get_bbox(Box&) const { return false; }
 };
 using FloatTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, FloatCloud>, FloatCloud,
                                                       3, std::uint32_t>;
 
-pcl::Indices parallelOutlierRemoval(const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud,
-                                    const OutlierFilterSettings& settings) {
+std::vector<int> parallelOutlierRemoval(const std::vector<std::array<float, 3>>& cloud,
+                                        const OutlierFilterSettings& settings) {
     // The k nearest by nanoflann over the same floats: the same squared
     // distances, summed from the nearest out as PCL's FLANN search returns
     // them, 3-4x faster than pcl::search::KdTree (docs/performance.md).
-    const FloatCloud data{*cloud};
+    const FloatCloud data{cloud};
     FloatTree tree(3, data, nanoflann::KDTreeSingleIndexAdaptorParams(10));
     tree.buildIndex();
-    const int n = int(cloud->size());
+    const int n = int(cloud.size());
     const int searcherK = settings.neighbors + 1;  // the query finds itself
     std::vector<float> distances(n);
     std::vector<char> valid(n, 0);
@@ -60,7 +59,7 @@ pcl::Indices parallelOutlierRemoval(const pcl::PointCloud<pcl::PointXYZ>::ConstP
         std::vector<float> nnDists(searcherK);
         for (int r = range.begin(); r != range.end(); ++r) {
             const int i = int(order[r]);
-            if (tree.knnSearch((*cloud)[i].data, std::size_t(searcherK), nnIndices.data(), nnDists.data()) <
+            if (tree.knnSearch(cloud[i].data(), std::size_t(searcherK), nnIndices.data(), nnDists.data()) <
                 std::size_t(searcherK)) {
                 distances[i] = 0.0f;
                 continue;
@@ -82,7 +81,7 @@ pcl::Indices parallelOutlierRemoval(const pcl::PointCloud<pcl::PointXYZ>::ConstP
     const double variance = (sqSum - sum * sum / static_cast<double>(validDistances)) /
                             (static_cast<double>(validDistances) - 1);
     const double threshold = mean + settings.stddevMultiplier * std::sqrt(variance);
-    pcl::Indices kept;
+    std::vector<int> kept;
     kept.reserve(n);
     for (int i = 0; i < n; ++i)
         if (!(distances[i] > threshold)) kept.push_back(i);
@@ -103,31 +102,24 @@ PointCloud removeStatisticalOutliers(const PointCloud& points,
     // there is nothing to compare against.
     if (points.size() <= static_cast<size_t>(settings.neighbors)) return points;
 
-    auto cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-    cloud->resize(points.size());
+    std::vector<std::array<float, 3>> cloud(points.size());
     for (size_t i = 0; i < points.size(); ++i) {
         const Vec3& p = points[i];
         // PCL would skip a non-finite point without a word (is_dense=false).
         if (!p.allFinite())
             throw ValueError("outlier filter: point " + std::to_string(i) + " is not finite");
-        (*cloud)[i] = pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()),
-                                    static_cast<float>(p.z()));
+        cloud[i] = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
     }
 
-    const detail::QuietPcl quiet;
-    pcl::Indices kept;
+    std::vector<int> kept;
     if (settings.implementation == OutlierFilterSettings::Implementation::PclClass) {
-        pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
-        sor.setInputCloud(cloud);
-        sor.setMeanK(settings.neighbors);
-        sor.setStddevMulThresh(settings.stddevMultiplier);
-        sor.filter(kept);
+        if (!detail::pclClassInliers)
+            throw ValueError("outlier filter: PCL's class is not linked into this program "
+                             "(libcloudsdf.so has it; src/detail/pcl_reference.h)");
+        kept = detail::pclClassInliers(cloud, settings.neighbors, settings.stddevMultiplier);
     } else {
-        kept = parallelOutlierRemoval(cloud, settings);
+        kept = parallelOutlierRemoval(cloud, settings);  // in increasing order
     }
-    // PCL visits the input in order, so this is already sorted; the sort only
-    // makes "original order" independent of that implementation detail.
-    std::sort(kept.begin(), kept.end());
 
     PointCloud inliers;
     inliers.reserve(kept.size());
