@@ -737,8 +737,9 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
     PointCells cells = settings_.surfaceCell > 0 ? cubesOf(settings_.surfaceCell) : PointCells{};
     if (interrupter) interrupter->start("Hidden point removal");
     std::atomic<int> finished{0};
-    // View v's surface hull, exact or from `cubes`
-    auto surfaceOf = [&](int v, const PointCells* cubes) {
+    // Each view's flip radii, once (the trial views' hulls are built up to
+    // three times)
+    tbb::parallel_for(0, k, [&](int v) {
         const Vec3& c = views_[v];
         // the largest squared distance, then one root: sqrt is monotone and
         // correctly rounded, so the same number as the largest root
@@ -747,6 +748,10 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
         surfaceR[v] = std::sqrt(far2) * std::pow(10.0, s.gammaSurface);
         // The sign hull must contain every later query in its flip sphere.
         signR_[v] = (c.norm() + queryRadius_) * std::pow(10.0, s.gammaSign);
+    });
+    // View v's surface hull, exact or from `cubes`
+    auto surfaceOf = [&](int v, const PointCells* cubes) {
+        const Vec3& c = views_[v];
         return cubes ? seenCubes(points, *cubes, c, surfaceR[v], s.hull, spatialOrder_)
                      : ViewHull(points, c, surfaceR[v], false, true, nullptr, s.hull, &spatialOrder_).visibleIndices();
     };
@@ -786,15 +791,17 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
             return *noise < kNoiseFreeRatio;
         };
         cubeAgreement_ = agreementOf(cells);
-        if (!taken(cubeAgreement_) && cubeAgreement_ >= kCubeRetryAgreement) {
+        bool take = taken(cubeAgreement_);
+        if (!take && cubeAgreement_ >= kCubeRetryAgreement) {
             PointCells half = cubesOf(settings_.surfaceCell / 2);
             if (half.count > 0) {
                 cells = std::move(half);
                 settings_.surfaceCell /= 2;
                 cubeAgreement_ = agreementOf(cells);
+                take = taken(cubeAgreement_);
             }
         }
-        if (!taken(cubeAgreement_)) cells = {};
+        if (!take) cells = {};
     }
     if (cells.count == 0) settings_.surfaceCell = 0;  // as used
     // One task per view, each hull single-threaded.
