@@ -528,8 +528,9 @@ bool ViewHull::seesProjected(const Vec3& y, double u, double v, std::uint32_t* f
                f.a[2] * u + f.b[2] * v + f.c[2] >= -kEdgeTolerance;
     };
     // Neighbouring queries mostly leave through the same facet, so the last
-    // one's is tried first: 4.7 facet tests a query become 1.4 on spot's
-    // sign hulls (docs/performance.md, Session 20). Any facet whose
+    // one's is tried first: it decides 67% of Corn50's culling queries, and
+    // spot's facet tests fall from 32.8 to 25.4 million (docs/performance.md,
+    // Session 20). Any facet whose
     // projection holds (u, v) gives the answer below: where two do, (u, v)
     // lies within kEdgeTolerance of their shared edge, where both planes
     // cross the ray within rounding of each other, far inside the plane
