@@ -11,10 +11,12 @@ namespace cloudsdf {
 
 /// Returns the inliers of `points`, in their original order. Clouds with no
 /// more than `neighbors` points are returned unchanged (too few to judge).
-/// The decision is taken on a float copy (PCL's PointXYZ); the points
-/// returned are the input's doubles, unchanged.
-/// @throw ValueError neighbors < 1, stddevMultiplier <= 0 or not finite, or a
-///                   point is not finite (PCL would drop it silently)
+/// The decision is taken on a float copy (the floats PCL's PointXYZ
+/// holds); the points returned are the input's doubles, unchanged.
+/// @throw ValueError neighbors < 1, stddevMultiplier <= 0 or not finite, a
+///                   point is not finite (PCL would drop it silently), or
+///                   PclClass asked of a program linked without it
+///                   (src/detail/pcl_reference.h)
 PointCloud removeStatisticalOutliers(const PointCloud& points,
                                      const OutlierFilterSettings& settings = {});
 
