@@ -4,9 +4,10 @@
 //
 // Why it is declared weak: every program that links PCL pays for it at
 // start, before main, whether it calls PCL or not. The dynamic loader
-// resolves PCL's 36,000 relocations (Debian builds it BIND_NOW): 32 ms of
-// every `cloudsdf` command (95 -> 63 ms for a program linked against the
-// same libraries; docs/performance.md, Session 20), 3% of a Corn50 convert.
+// resolves the 64,000 relocations of PCL's six libraries (Debian builds
+// them BIND_NOW): 32 ms of every `cloudsdf` command (95 -> 63 ms for a
+// program linked against the same libraries; docs/performance.md,
+// Session 20), 3% of a Corn50 convert.
 // The default filter needs nothing of PCL, so the definition lives in its
 // own unit (src/core/pcl/filter_pcl.cpp) and this weak reference does not
 // pull it out of libcloudsdf.a: the CLI and the benchmarks start without
