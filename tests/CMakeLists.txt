@@ -30,7 +30,7 @@ target_sources(test_filter PRIVATE $<TARGET_OBJECTS:cloudsdf_pcl>)
 add_test(NAME cli.help COMMAND cloudsdf_cli --help)
 add_test(NAME cli.version COMMAND cloudsdf_cli --version)
 set_tests_properties(cli.version PROPERTIES PASS_REGULAR_EXPRESSION "${PROJECT_VERSION}")
-# The program starts without PCL: loading it cost 32 ms of every command
+# The program starts without PCL: loading it cost 17 ms of every command
 # (src/detail/pcl_reference.h). Fails if a change pulls PCL back in.
 add_test(NAME cli.starts_without_pcl
          COMMAND sh -c "ldd \"$1\" | grep libpcl && exit 1; ldd \"$1\" | grep -q libopenvdb" sh $<TARGET_FILE:cloudsdf_cli>)

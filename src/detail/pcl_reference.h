@@ -5,9 +5,9 @@
 // Why it is declared weak: every program that links PCL pays for it at
 // start, before main, whether it calls PCL or not. The dynamic loader
 // resolves the 64,000 relocations of PCL's six libraries (Debian builds
-// them BIND_NOW): 32 ms of every `cloudsdf` command (95 -> 63 ms for a
-// program linked against the same libraries; docs/performance.md,
-// Session 20), 3% of a Corn50 convert.
+// them BIND_NOW): 17 ms of every `cloudsdf` command (`--version` 90 -> 73
+// ms; an empty program linked against the same libraries 95 -> 63 ms;
+// docs/performance.md, Session 20), 2% of a Corn50 convert.
 // The default filter needs nothing of PCL, so the definition lives in its
 // own unit (src/core/pcl/filter_pcl.cpp) and this weak reference does not
 // pull it out of libcloudsdf.a: the CLI and the benchmarks start without
