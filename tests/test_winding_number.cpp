@@ -4,6 +4,7 @@
 #include "detail/winding_number.h"
 
 #include <gtest/gtest.h>
+#include <tbb/task_arena.h>
 
 #include <cmath>
 #include <random>
@@ -131,4 +132,28 @@ TEST(WindingNumber, PointsWithoutAreaCountForNothing) {
     std::fill(o.areas.begin(), o.areas.end(), 0.0);
     const detail::WindingNumber w(o.points, o.normals, o.areas);
     EXPECT_EQ(w(Vec3::Zero()), 0.0);
+}
+
+// The tree's large subtrees are built in parallel into the layout one
+// thread's build gives: w is the same to the bit whatever the threads.
+TEST(WindingNumber, TheSameValuesWhateverTheThreads) {
+    Oriented o = randomSphere(40000, 9);  // several subtrees above the parallel size
+    std::mt19937_64 rng(10);
+    std::normal_distribution<double> g;
+    for (Vec3& p : o.points) p += 0.01 * Vec3(g(rng), g(rng), g(rng));  // noisy: no symmetric ties
+    std::vector<Vec3> queries;
+    for (int i = 0; i < 500; ++i) queries.push_back(1.5 * Vec3(g(rng), g(rng), g(rng)));
+    auto values = [&](int threads) {
+        std::vector<double> w;
+        tbb::task_arena(threads).execute([&] {
+            const detail::WindingNumber number(o.points, o.normals, o.areas);
+            for (const Vec3& q : queries) w.push_back(number(q));
+        });
+        return w;
+    };
+    const std::vector<double> one = values(1);
+    EXPECT_EQ(values(2), one);
+    int inside = 0;
+    for (std::size_t i = 0; i < queries.size(); ++i) inside += queries[i].norm() < 0.95 && one[i] > 0.5;
+    EXPECT_GT(inside, 0);  // the queries meet both sides
 }

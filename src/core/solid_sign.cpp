@@ -5,11 +5,14 @@
 #include "detail/point_tree.h"
 #include "detail/winding_number.h"
 
+#include <tbb/parallel_invoke.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <vector>
 
 namespace cloudsdf {
@@ -116,7 +119,6 @@ std::size_t windVoxels(const std::vector<Leaf*>& leaves, const std::vector<const
         } else continue;
         area[j] = spacing[j] * spacing[j];
     }
-    const WindingNumber winding(surface, oriented, area);
     // per surface point: the first confident point among it and its
     // nearest neighbours (-1: none), the gate of the voxels it is nearest
     // to; and a tree of the gated points, to skip whole leaves (a leaf blade
@@ -138,10 +140,14 @@ std::size_t windVoxels(const std::vector<Leaf*>& leaves, const std::vector<const
     for (std::size_t j = 0; j < surface.size(); ++j)
         if (gate[j] >= 0) gated.push_back(surface[j]);
     if (gated.empty()) return 0;
+    // the two trees, each built on one thread, at once
+    std::optional<WindingNumber> winding;
+    std::optional<PointTree> gatedTree;
+    tbb::parallel_invoke([&] { winding.emplace(surface, oriented, area); },
+                         [&] { gatedTree.emplace(std::move(gated)); });
     const double reach = kWindingReach * wall;
     const double halfDiagonal = 0.5 * std::sqrt(3.0) * kDim * voxel;
     std::vector<std::size_t> changed(leaves.size(), 0);
-    const PointTree gatedTree(std::move(gated));
     parallelPhase(interrupter, "Closed parts: winding number", leaves.size(), 8, [&](std::size_t b, std::size_t e) {
         for (std::size_t n = b; n < e; ++n) {
             Leaf& leaf = *leaves[n];
@@ -150,7 +156,7 @@ std::size_t windVoxels(const std::vector<Leaf*>& leaves, const std::vector<const
             // of the leaf, none passes the gate
             const openvdb::Vec3d lc = xform.indexToWorld(leaf.origin().asVec3d() + openvdb::Vec3d(3.5));
             double dc2 = 0;
-            gatedTree.nearest(Vec3(lc.x(), lc.y(), lc.z()), dc2);
+            gatedTree->nearest(Vec3(lc.x(), lc.y(), lc.z()), dc2);
             if (std::sqrt(dc2) > halfDiagonal + reach + sdf.distanceSlack()) continue;
             for (auto it = leaf.beginValueOn(); it; ++it) {
                 const double d = double(*it) + eps;
@@ -165,7 +171,7 @@ std::size_t windVoxels(const std::vector<Leaf*>& leaves, const std::vector<const
                 // plainly in front of that point's plane: outside (most seen voxels; w is not asked)
                 const Vec3 r = x - surface[std::size_t(c)];
                 if (oriented[std::size_t(c)].dot(r) > kFrontCosine * r.norm()) continue;
-                if (!(winding(x) > kWindingInside)) continue;
+                if (!((*winding)(x) > kWindingInside)) continue;
                 storeInBand(it, float(-d - eps), fBand);
                 ++changed[n];
             }

@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
+
+#include <tbb/parallel_invoke.h>
 
 namespace cloudsdf::detail {
 
 namespace {
 constexpr std::uint32_t kLeafSize = 8;
+constexpr std::uint32_t kParallelPoints = 4096;  // smaller subtrees: one task
 constexpr double kInvFourPi = 0.25 / M_PI;
 }  // namespace
 
@@ -20,76 +22,100 @@ WindingNumber::WindingNumber(const PointCloud& points, const std::vector<Vec3>& 
             dipole_.push_back(areas[i] * normals[i]);
         }
     if (point_.empty()) return;
-    nodes_.reserve(2 * point_.size() / kLeafSize + 2);
-    expansions_.reserve(nodes_.capacity());
-    nodes_.resize(1);
-    expansions_.resize(1);
-    order_.resize(point_.size());
-    std::iota(order_.begin(), order_.end(), 0u);
-    build(0, 0, std::uint32_t(point_.size()));
-    // the points in tree order, gathered once (the build moves indices only)
-    std::vector<Vec3> p(point_.size()), d(point_.size());
-    for (std::size_t i = 0; i < order_.size(); ++i) {
-        p[i] = point_[order_[i]];
-        d[i] = dipole_[order_[i]];
-    }
-    point_.swap(p);
-    dipole_.swap(d);
-    order_ = {};
+    const std::uint32_t n = std::uint32_t(point_.size());
+    nodes_.resize(subtreeNodes(n));
+    expansions_.resize(nodes_.size());
+    strength_.resize(n);
+    for (std::uint32_t i = 0; i < n; ++i) strength_[i] = dipole_[i].norm();
+    build(0, 0, n, 1);  // leaves point_ and dipole_ in tree order
+    strength_ = {};
 }
 
-// Fills node n for the points order_[begin, end), then splits them at the
-// median of the longest axis into two children (leaves of at most kLeafSize).
-void WindingNumber::build(std::uint32_t n, std::uint32_t begin, std::uint32_t end) {
-    auto point = [&](std::uint32_t i) -> const Vec3& { return point_[order_[i]]; };
+// How many nodes the tree of `count` points has: build() splits at the
+// median, so the shape depends on the count alone.
+std::uint32_t WindingNumber::subtreeNodes(std::uint32_t count) {
+    if (count <= kLeafSize) return 1;
+    return 1 + subtreeNodes(count / 2) + subtreeNodes(count - count / 2);
+}
+
+// Fills node n for the points [begin, end) of point_, then reorders them by
+// the median of the longest axis into two children (leaves of at most
+// kLeafSize) at `next` and next + 1, their descendants after them (the left
+// child's first). The points move with their dipoles, so each node sums a
+// contiguous run. Every node's place follows from the counts, so large
+// subtrees are built in parallel into the layout of one thread's
+// depth-first build: the same tree, the same sums.
+void WindingNumber::build(std::uint32_t n, std::uint32_t begin, std::uint32_t end, std::uint32_t next) {
     {
+        double area = 0;
+        Vec3 sum = Vec3::Zero(), dipole = Vec3::Zero();
+        for (std::uint32_t i = begin; i < end; ++i) {
+            const double a = strength_[i];
+            sum += a * point_[i];
+            area += a;
+            dipole += dipole_[i];
+        }
+        const Vec3 centre = area > 0 ? Vec3(sum / area) : point_[begin];
+        double radius2 = 0;
+        Eigen::Matrix3d moment = Eigen::Matrix3d::Zero();
+        for (std::uint32_t i = begin; i < end; ++i) {
+            const Vec3 offset = point_[i] - centre;
+            radius2 = std::max(radius2, offset.squaredNorm());
+            moment += offset * dipole_[i].transpose();
+        }
         Node& node = nodes_[n];
-        Expansion& far = expansions_[n];
         node.begin = begin;
         node.end = end;
-        double area = 0;
-        Vec3 sum = Vec3::Zero();
-        for (std::uint32_t i = begin; i < end; ++i) {
-            const Vec3& dipole = dipole_[order_[i]];
-            const double a = dipole.norm();
-            sum += a * point(i);
-            area += a;
-            far.dipole += dipole;
-        }
-        node.centre = area > 0 ? Vec3(sum / area) : point(begin);
-        double radius2 = 0;
-        for (std::uint32_t i = begin; i < end; ++i) {
-            const Vec3 offset = point(i) - node.centre;
-            radius2 = std::max(radius2, offset.squaredNorm());
-            far.moment += offset * dipole_[order_[i]].transpose();
-        }
+        node.centre = centre;
         node.farRadius2 = beta2_ * radius2;
-        far.trace = far.moment.trace();
+        Expansion& far = expansions_[n];
+        far.dipole = dipole;
+        far.moment = moment;
+        far.trace = moment.trace();
     }
     if (end - begin <= kLeafSize) return;
-    Vec3 lo = point(begin), hi = lo;
+    Vec3 lo = point_[begin], hi = lo;
     for (std::uint32_t i = begin; i < end; ++i) {
-        lo = lo.cwiseMin(point(i));
-        hi = hi.cwiseMax(point(i));
+        lo = lo.cwiseMin(point_[i]);
+        hi = hi.cwiseMax(point_[i]);
     }
     int axis = 0;
     (hi - lo).maxCoeff(&axis);
-    // a permutation of the node's positions by the axis (ties by position:
-    // a fixed order), applied to the indices
-    std::vector<std::uint32_t> byAxis(end - begin);
-    std::iota(byAxis.begin(), byAxis.end(), begin);
-    const std::uint32_t mid = (end - begin) / 2;
-    std::nth_element(byAxis.begin(), byAxis.begin() + mid, byAxis.end(), [&](std::uint32_t a, std::uint32_t b) {
-        return point(a)[axis] < point(b)[axis] || (point(a)[axis] == point(b)[axis] && a < b);
+    // the node's points split at the median by the axis (ties by position:
+    // a fixed order), then moved into that order with their dipoles
+    struct Keyed {
+        double key;
+        std::uint32_t at;
+    };
+    const std::uint32_t count = end - begin, mid = count / 2;
+    std::vector<Keyed> byAxis(count);
+    for (std::uint32_t i = begin; i < end; ++i) byAxis[i - begin] = {point_[i][axis], i};
+    std::nth_element(byAxis.begin(), byAxis.begin() + mid, byAxis.end(), [](const Keyed& a, const Keyed& b) {
+        return a.key < b.key || (a.key == b.key && a.at < b.at);
     });
-    for (std::uint32_t& i : byAxis) i = order_[i];
-    std::copy(byAxis.begin(), byAxis.end(), order_.begin() + begin);
-    const std::uint32_t left = std::uint32_t(nodes_.size());
-    nodes_.resize(left + 2);
-    expansions_.resize(left + 2);
+    {
+        std::vector<Vec3> p(count), d(count);
+        std::vector<double> a(count);
+        for (std::uint32_t k = 0; k < count; ++k) {
+            p[k] = point_[byAxis[k].at];
+            d[k] = dipole_[byAxis[k].at];
+            a[k] = strength_[byAxis[k].at];
+        }
+        std::copy(p.begin(), p.end(), point_.begin() + begin);
+        std::copy(d.begin(), d.end(), dipole_.begin() + begin);
+        std::copy(a.begin(), a.end(), strength_.begin() + begin);
+    }
+    const std::uint32_t left = next;
     nodes_[n].left = left;
-    build(left, begin, begin + mid);
-    build(left + 1, begin + mid, end);
+    const std::uint32_t rightNext = left + 2 + (subtreeNodes(mid) - 1);
+    auto buildLeft = [&] { build(left, begin, begin + mid, left + 2); };
+    auto buildRight = [&] { build(left + 1, begin + mid, end, rightNext); };
+    if (count >= kParallelPoints) {
+        tbb::parallel_invoke(buildLeft, buildRight);
+    } else {
+        buildLeft();
+        buildRight();
+    }
 }
 
 double WindingNumber::operator()(const Vec3& q) const {

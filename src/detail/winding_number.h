@@ -66,10 +66,11 @@ private:
         Eigen::Matrix3d moment = Eigen::Matrix3d::Zero();  // sum (p_i - centre) (a_i n_i)^T
         double trace = 0;            // of moment
     };
-    void build(std::uint32_t n, std::uint32_t begin, std::uint32_t end);
+    static std::uint32_t subtreeNodes(std::uint32_t count);
+    void build(std::uint32_t n, std::uint32_t begin, std::uint32_t end, std::uint32_t next);
 
     std::vector<Vec3> point_, dipole_;  // per point, in tree order: p_i and a_i n_i
-    std::vector<std::uint32_t> order_;  // while building: tree position -> index into point_
+    std::vector<double> strength_;      // while building: |a_i n_i|, beside point_
     std::vector<Node> nodes_;
     std::vector<Expansion> expansions_;  // one per node
     double beta2_;
