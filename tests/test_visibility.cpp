@@ -428,6 +428,20 @@ TEST(VisibilityModel, SurfaceFromCubesStillDropsHiddenPoints) {
     EXPECT_GT(cubes.surfaceIndices().size(), 59000u);
 }
 
+TEST(VisibilityModel, KeepsTheCellsItMadeForTheSignSubset) {
+    // buildVolume's sign subset takes cubes of the surface hulls' side (2
+    // voxels both): the model hands over the ones it made, the same cells.
+    const PointCloud cloud = test::randomSphere(60000, 0.0, 36);
+    const VisibilityModel cubes(cloud, withSurfaceCell(0.015), 1.8);
+    const PointCells* kept = cubes.cellsOf(0.015);
+    ASSERT_NE(kept, nullptr);
+    const PointCells made = pointCells(cloud, 0.015);
+    EXPECT_EQ(kept->count, made.count);
+    EXPECT_EQ(kept->cellOf, made.cellOf);
+    EXPECT_EQ(cubes.cellsOf(0.0075), nullptr);  // another side: the caller makes them
+    EXPECT_EQ(VisibilityModel(cloud, VisibilitySettings{}, 1.8).cellsOf(0.015), nullptr);  // none made
+}
+
 TEST(VisibilityModel, SurfaceFromCubesFallsBackWhereTheyDisagreeOrBuyNothing) {
     // A noisy dense shell: the cubes also hold the points under its front,
     // which exact HPR leaves out, so the first views disagree and every view

@@ -181,6 +181,10 @@ public:
     /// kept points passes above them: up to about half a cell deep
     /// (docs/parameters.md, "The sign hulls' subset").
     ViewHull signHull(int view, const PointCells* subset = nullptr) const;
+    /// pointCells(points, cell) where the constructor made those cells (the
+    /// surface hulls' cubes, at the side first tried; taken or not), else
+    /// null: a sweep's signHull subset of that side need not make them again.
+    const PointCells* cellsOf(double cell) const;
     /// The order in which a sweep should visit the views: consecutive ones
     /// far apart on the view sphere, so that a visible query meets a view
     /// that sees it within the first few (speed only, never the answer).
@@ -219,6 +223,8 @@ private:
     std::vector<int> surface_;
     double signRadius_ = 0, surfaceRadius_ = 0, queryRadius_ = 0;
     double cubeAgreement_ = -1;
+    PointCells firstCells_;                         // pointCells(points_, firstCell_), or none
+    double firstCell_ = 0;
     struct Kept;                                    // the k sign hulls, built once by sign()
     std::unique_ptr<Kept> kept_;
 };

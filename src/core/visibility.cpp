@@ -13,6 +13,7 @@ extern "C" {
 
 #include <Eigen/Geometry>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -726,7 +727,6 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
     surfaceVisible_.resize(k);
     signR_.resize(k);
     std::vector<double> surfaceR(k);
-    spatialOrder_ = spatialOrder(points);
     // Cubes of side `cell`; none below kCubeMinDensity points per cube, where
     // their hull would be about as large as the points' (a sparse cloud
     // keeps its exact P_s)
@@ -735,7 +735,13 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
         if (double(cubes.count) * kCubeMinDensity > double(points.size())) cubes = {};
         return cubes;
     };
-    PointCells cells = settings_.surfaceCell > 0 ? cubesOf(settings_.surfaceCell) : PointCells{};
+    PointCells cells;
+    tbb::parallel_invoke([&] { spatialOrder_ = spatialOrder(points); },
+                         [&] { if (settings_.surfaceCell > 0) cells = cubesOf(settings_.surfaceCell); });
+    if (cells.count > 0) {  // kept for cellsOf(): the sign hulls' subset takes cubes of the same side
+        firstCells_ = cells;
+        firstCell_ = settings_.surfaceCell;
+    }
     if (interrupter) interrupter->start("Hidden point removal");
     std::atomic<int> finished{0};
     // Each view's flip radii, once (the trial views' hulls are built up to
@@ -827,6 +833,10 @@ VisibilityModel::VisibilityModel(const PointCloud& points, const VisibilitySetti
 }
 
 VisibilityModel::~VisibilityModel() = default;
+
+const PointCells* VisibilityModel::cellsOf(double cell) const {
+    return firstCells_.count > 0 && cell == firstCell_ ? &firstCells_ : nullptr;
+}
 
 ViewHull VisibilityModel::signHull(int v, const PointCells* subset) const {
     if (subset) {

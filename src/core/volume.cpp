@@ -354,9 +354,15 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
     VolumeSettings used = settings;
     used.signHullCell = signHullCell(settings, sdf.settings().sign);
     used.surfaceHullCell = sdf.visibility().settings().surfaceCell / shape.voxel;  // as the sdf was built
-    std::optional<PointCells> subset;
-    if (used.signHullCell > 0) subset = pointCells(sdf.points(), used.signHullCell * shape.voxel);
-    signBySweep(leaves, pending, sdf.visibility(), subset ? &*subset : nullptr, *transform, interrupter);
+    // (the surface hulls' cubes are these where both sides are 2 voxels)
+    std::optional<PointCells> own;
+    const PointCells* subset = nullptr;
+    if (used.signHullCell > 0) {
+        const double cell = used.signHullCell * shape.voxel;
+        subset = sdf.visibility().cellsOf(cell);
+        if (!subset) subset = &own.emplace(pointCells(sdf.points(), cell));
+    }
+    signBySweep(leaves, pending, sdf.visibility(), subset, *transform, interrupter);
     BandNearest nearest;
     nearest.within = shape.recordNearest;
     nearest.neighbourCount = shape.neighbourCount;
