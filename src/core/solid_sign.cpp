@@ -140,7 +140,8 @@ std::size_t windVoxels(const std::vector<Leaf*>& leaves, const std::vector<const
     for (std::size_t j = 0; j < surface.size(); ++j)
         if (gate[j] >= 0) gated.push_back(surface[j]);
     if (gated.empty()) return 0;
-    // the two trees, each built on one thread, at once
+    // the winding number's tree and the gated points' k-d tree, both needed
+    // only below, built at once
     std::optional<WindingNumber> winding;
     std::optional<PointTree> gatedTree;
     tbb::parallel_invoke([&] { winding.emplace(surface, oriented, area); },
