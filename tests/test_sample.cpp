@@ -667,6 +667,45 @@ TEST(SampleEndToEnd, SamplesBeyondTheBandCarryTheirTrueDistance) {
     EXPECT_NEAR(sampler.value(corner), corner.norm() - 1.0 - eps, 0.03);
 }
 
+// sample() draws a block of samples, then looks their values up in space
+// order and puts each back in its place: every row must carry the value at
+// its own point, across blocks (more than 524,288 samples), in a rotated copy,
+// for any thread count.
+TEST(SampleEndToEnd, EveryRowCarriesTheValueAtItsOwnPointAcrossBlocks) {
+    const SdfVolume v = sphereCloudVolume(offsetSphereCloud(20000));
+    const SdfSampler sampler(v);
+    SampleSettings s;
+    s.count = 1100003;  // three blocks, the last partial, an odd count
+    s.nearFraction = 0.5;
+    s.seed = 3;
+    const Eigen::Matrix3d Rinv = copyRotation(1, 3).transpose();
+    const SdfSamples many = sampler.sample(s, 1, 3);
+    ASSERT_EQ(many.posCount() + many.negCount(), s.count);
+    const auto all = rows(many);
+    // the stored point is x rounded to float: its value differs from the
+    // row's by at most that rounding times the slope (1), a wrong row's by
+    // about the distance between two random samples
+    double worst = 0;
+    std::size_t beyond = 0, checked = 0;
+    for (std::size_t i = 0; i < all.size(); i += 37) {
+        const Vec3 x(all[i][0], all[i][1], all[i][2]);
+        worst = std::max(worst, std::abs(sampler.value(Rinv * x) - all[i][3]));
+        beyond += std::abs(all[i][3]) > v.info.band();
+        ++checked;
+    }
+    std::printf("[ result ] %zu of %zu rows checked (%zu beyond the band): |row - value(x)| max %.2g\n",
+                checked, all.size(), beyond, worst);
+    EXPECT_GT(beyond, checked / 6);  // 23%: half the samples uniform in the cube
+    EXPECT_LT(worst, 1e-5);
+    SdfSamples one;
+    {
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
+        one = sampler.sample(s, 1, 3);
+    }
+    EXPECT_EQ(one.pos, many.pos);
+    EXPECT_EQ(one.neg, many.neg);
+}
+
 TEST(SampleEndToEnd, SurfaceSamplesAreInTheCloudsFrameAsDeepSdfsEvaluateExpects) {
     ScratchDir dir;
     const PointCloud cloud = offsetSphereCloud(20000);

@@ -4,6 +4,7 @@
 #include "cloudsdf/error.h"
 #include "cloudsdf/io.h"
 #include "cloudsdf/npz.h"
+#include "detail/phase.h"
 #include "detail/point_tree.h"
 
 #include <openvdb/tools/Interpolation.h>
@@ -16,6 +17,7 @@
 #include <cmath>
 #include <filesystem>
 #include <random>
+#include <utility>
 
 namespace fs = std::filesystem;
 
@@ -113,10 +115,21 @@ Eigen::Matrix3d copyRotation(int index, int count) {
 
 // --- the sampler ----------------------------------------------------------------
 
+namespace {
+/// The last beyond-band query and its nearest distance (-1: none yet).
+struct NearestHint {
+    Vec3 at = Vec3::Zero();
+    double distance = -1;
+};
+}  // namespace
+
 struct SdfSampler::Impl {
     const SdfVolume* volume = nullptr;
     TriangleMesh mesh;
     std::vector<double> cdf;  // inclusive prefix sums of triangle areas
+    /// guide[j]: the first triangle whose sum passes j / g of the area (g
+    /// triangles; guide[g] = g), where surfacePoint's search starts
+    std::vector<std::uint32_t> guide;
     double area = 0;
     /// P_s (the volume's surface points), for the true distance beyond the band
     std::unique_ptr<detail::PointTree> tree;
@@ -135,10 +148,18 @@ struct SdfSampler::Impl {
     /// eq. (3) within a few spacings), sign from the volume,
     /// f = dist - eps outside, -dist - eps inside, never inside the band.
     float value(const Vec3& q, float v) const {
+        NearestHint none;
+        return value(q, v, none);
+    }
+    /// The same, bounding the search by the last point `hint` saw (the
+    /// nearest surface point lies within d(last) + |q - last| of q).
+    float value(const Vec3& q, float v, NearestHint& hint) const {
         if (!tree || std::abs(v) < band) return v;
+        const double bound = hint.distance >= 0 ? hint.distance + (q - hint.at).norm() : 0;
         double d2 = 0;
-        tree->nearest(q, d2);
+        tree->nearest(q, d2, bound);
         const double d = std::sqrt(d2), eps = volume->info.eps();
+        hint = {q, d};
         return v > 0 ? float(std::max<double>(band, d - eps)) : float(-std::max<double>(band, d + eps));
     }
 
@@ -153,12 +174,25 @@ struct SdfSampler::Impl {
         }
         area = sum;
         if (!(area > 0)) throw InputError("the zero level set has no area");
+        const std::size_t g = cdf.size();
+        guide.resize(g + 1);
+        for (std::size_t j = 0; j < g; ++j)
+            guide[j] = static_cast<std::uint32_t>(
+                std::upper_bound(cdf.begin(), cdf.end(), double(j) * (area / double(g))) - cdf.begin());
+        guide[g] = static_cast<std::uint32_t>(g);
     }
 
     /// A point uniformly by area on the mesh.
     Vec3 surfacePoint(Rng& rng) const {
-        const double target = rng.uniform() * area;
-        auto it = std::upper_bound(cdf.begin(), cdf.end(), target);
+        const double u = rng.uniform(), target = u * area;
+        // The triangle is the first whose running sum passes target: a
+        // binary search, started from the guide's bracket. target lies
+        // between bucket j's bounds (j = floor(u g)) up to rounding, far
+        // inside one bucket's width either side, so the answer lies in
+        // [guide[j - 1], guide[j + 2]] and the search there finds it.
+        const std::size_t g = cdf.size(), j = std::min(g - 1, static_cast<std::size_t>(u * double(g)));
+        auto it = std::upper_bound(cdf.begin() + guide[j > 0 ? j - 1 : 0],
+                                   cdf.begin() + guide[std::min(g, j + 2)], target);
         const std::size_t i = std::min<std::size_t>(it - cdf.begin(), cdf.size() - 1);
         const auto& t = mesh.triangles[i];
         const double r1 = std::sqrt(rng.uniform()), r2 = rng.uniform();
@@ -230,6 +264,65 @@ void trilinearValues(const SdfVolume& volume, const double* xyz, std::size_t cou
     if (cancelled) throw Interrupted();
 }
 
+namespace {
+
+/// A block of samples in the order sample() looks their values up in:
+/// bucketed by cells of a 16^3 grid over [-1, 1]^3 (outside it clamped),
+/// the cells in Morton order, each cell's samples in sample order (a
+/// counting sort: linear, deterministic). Drawn in sample order,
+/// neighbouring samples lie anywhere on the surface, and each trilinear
+/// lookup and nearest-point search missed the caches; in this order most
+/// hit the leaves and tree nodes the one before used, and its answer
+/// bounds the next search. (16^3 cells: few enough that the sort's writes
+/// stay in cache, small enough, 2 leaves a side at 256^3, for the lookups.)
+struct SpaceOrder {
+    std::vector<Vec3> points;          ///< R^-1 x, where the volume is asked
+    std::vector<std::uint32_t> index;  ///< each one's place in the block
+};
+
+SpaceOrder spaceOrder(const std::vector<Vec3>& x, const Eigen::Matrix3d& Rinv) {
+    constexpr int kBits = 4, kCells = 1 << kBits;
+    auto cellOf = [](double c) {
+        const double i = std::floor((c + 1.0) * (0.5 * kCells));
+        return static_cast<std::uint32_t>(std::clamp(i, 0.0, double(kCells - 1)));  // NaN: 0
+    };
+    std::uint32_t spread[kCells];  // 4 bits to every third of 12
+    for (std::uint32_t v = 0; v < std::uint32_t(kCells); ++v) {
+        spread[v] = 0;
+        for (int b = 0; b < kBits; ++b) spread[v] |= ((v >> b) & 1u) << (3 * b);
+    }
+    SpaceOrder order{std::vector<Vec3>(x.size()), std::vector<std::uint32_t>(x.size())};
+    std::vector<std::uint16_t> cell(x.size());
+    std::vector<std::uint32_t> start(std::size_t(1) << (3 * kBits), 0);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+        const Vec3 q = Rinv * x[i];
+        cell[i] = static_cast<std::uint16_t>(spread[cellOf(q.x())] | spread[cellOf(q.y())] << 1 |
+                                             spread[cellOf(q.z())] << 2);
+        ++start[cell[i]];
+    }
+    std::uint32_t sum = 0;
+    for (std::uint32_t& s : start) sum += std::exchange(s, sum);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+        const std::uint32_t j = start[cell[i]]++;
+        order.points[j] = Rinv * x[i];
+        order.index[j] = static_cast<std::uint32_t>(i);
+    }
+    return order;
+}
+
+/// Chunks drawn, ordered and looked up at once: bounds the memory of a
+/// huge count (about 60 bytes a sample of the block besides the result).
+constexpr std::size_t kChunksPerBlock = 64;
+/// Values looked up per task.
+constexpr std::size_t kLookupRun = 4096;
+
+/// Room for `more` elements, growing geometrically (block after block).
+void reserveMore(std::vector<float>& v, std::size_t more) {
+    if (v.capacity() - v.size() < more) v.reserve(std::max(v.size() + more, 2 * v.capacity()));
+}
+
+}  // namespace
+
 SdfSamples SdfSampler::sample(const SampleSettings& settings, int rotation, int rotations,
                               openvdb::util::NullInterrupter* interrupter) const {
     settings.validate();
@@ -239,67 +332,78 @@ SdfSamples SdfSampler::sample(const SampleSettings& settings, int rotation, int 
     const double s1 = std::sqrt(settings.variance), s2 = std::sqrt(settings.variance2);
     const std::size_t chunks = static_cast<std::size_t>((n + kSampleChunk - 1) / kSampleChunk);
     static_assert(kSampleChunk % 2 == 0, "a chunk must hold whole near-surface pairs");
-
-    std::vector<SdfSamples> parts(chunks);
-    std::atomic<bool> cancelled{false};
-    std::atomic<std::size_t> finished{0};
     const openvdb::FloatGrid& grid = *impl_->volume->grid;
-    if (interrupter) interrupter->start("Sampling");
 
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1),
-                      [&](const tbb::blocked_range<std::size_t>& range) {
-        const openvdb::FloatGrid::ConstAccessor accessor = grid.getConstAccessor();
-        Sampler sampler(accessor, grid.transform());  // keeps a reference to the accessor
-        for (std::size_t c = range.begin(); c != range.end(); ++c) {
-            if (cancelled) return;
-            if (interrupter &&
-                interrupter->wasInterrupted(static_cast<int>(100 * finished / chunks))) {
-                cancelled = true;
-                return;
-            }
-            Rng rng(streamSeed(settings.seed, kTrainingStream, rotation, c));
-            SdfSamples& out = parts[c];
-            const std::uint64_t begin = std::uint64_t(c) * kSampleChunk;
-            const std::uint64_t end = std::min<std::uint64_t>(n, begin + kSampleChunk);
-            out.pos.reserve(4 * (end - begin));
-            out.neg.reserve(4 * (end - begin));
-            // (Looking values up in leaf order instead was measured: no faster.)
-            auto emit = [&](const Vec3& x) {
-                const Vec3 q = Rinv * x;
-                const float v = impl_->value(q, sampler.wsSample(openvdb::Vec3d(q.x(), q.y(), q.z())));
-                std::vector<float>& side = v > 0.0f ? out.pos : out.neg;
-                side.insert(side.end(), {float(x.x()), float(x.y()), float(x.z()), v});
-            };
-            std::uint64_t k = begin;
-            for (; k < std::min(end, near); k += 2) {
-                const Vec3 p = R * impl_->surfacePoint(rng);
-                double g[6];
-                rng.normal2(g[0], g[1]);
-                rng.normal2(g[2], g[3]);
-                rng.normal2(g[4], g[5]);
-                emit(p + s1 * Vec3(g[0], g[1], g[2]));
-                if (k + 1 < near) emit(p + s2 * Vec3(g[3], g[4], g[5]));
-            }
-            for (k = std::max(begin, near); k < end; ++k) {
-                const double x = rng.uniform(), y = rng.uniform(), z = rng.uniform();
-                emit(Vec3(2 * x - 1, 2 * y - 1, 2 * z - 1));
-            }
-            ++finished;
-        }
-    });
-    if (interrupter) interrupter->end();
-    if (cancelled) throw Interrupted();
-
+    const detail::PhaseScope phase(interrupter, "Sampling");
+    std::atomic<bool> cancelled{false};
+    std::atomic<std::uint64_t> finished{0};  // samples drawn plus samples looked up, of 2 n
+    auto stopped = [&] {
+        if (!cancelled && interrupter && interrupter->wasInterrupted(int(50 * finished / n)))
+            cancelled = true;
+        return cancelled.load();
+    };
     SdfSamples all;
-    std::size_t npos = 0, nneg = 0;
-    for (const auto& p : parts) npos += p.pos.size(), nneg += p.neg.size();
-    all.pos.reserve(npos);
-    all.neg.reserve(nneg);
-    for (auto& p : parts) {
-        all.pos.insert(all.pos.end(), p.pos.begin(), p.pos.end());
-        all.neg.insert(all.neg.end(), p.neg.begin(), p.neg.end());
-        std::vector<float>().swap(p.pos);
-        std::vector<float>().swap(p.neg);
+    for (std::size_t block = 0; block < chunks; block += kChunksPerBlock) {
+        const std::uint64_t first = std::uint64_t(block) * kSampleChunk;
+        const std::uint64_t last = std::min<std::uint64_t>(n, first + kChunksPerBlock * kSampleChunk);
+        const std::size_t size = static_cast<std::size_t>(last - first);
+
+        // 1. The points, chunk by chunk from each chunk's own stream.
+        std::vector<Vec3> x(size);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(block, std::min(chunks, block + kChunksPerBlock), 1),
+                          [&](const tbb::blocked_range<std::size_t>& range) {
+            for (std::size_t c = range.begin(); c != range.end(); ++c) {
+                if (stopped()) return;
+                Rng rng(streamSeed(settings.seed, kTrainingStream, rotation, c));
+                const std::uint64_t begin = std::uint64_t(c) * kSampleChunk;
+                const std::uint64_t end = std::min<std::uint64_t>(n, begin + kSampleChunk);
+                std::uint64_t k = begin;
+                for (; k < std::min(end, near); k += 2) {
+                    const Vec3 p = R * impl_->surfacePoint(rng);
+                    double g[6];
+                    rng.normal2(g[0], g[1]);
+                    rng.normal2(g[2], g[3]);
+                    rng.normal2(g[4], g[5]);
+                    x[k - first] = p + s1 * Vec3(g[0], g[1], g[2]);
+                    if (k + 1 < near) x[k + 1 - first] = p + s2 * Vec3(g[3], g[4], g[5]);
+                }
+                for (k = std::max(begin, near); k < end; ++k) {
+                    const double u = rng.uniform(), v = rng.uniform(), w = rng.uniform();
+                    x[k - first] = Vec3(2 * u - 1, 2 * v - 1, 2 * w - 1);
+                }
+                finished += end - begin;
+            }
+        });
+        if (cancelled) throw Interrupted();
+
+        // 2. The values at R^-1 x, in space order (any order gives the same).
+        const SpaceOrder order = spaceOrder(x, Rinv);
+        std::vector<float> value(size);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, (size + kLookupRun - 1) / kLookupRun, 1),
+                          [&](const tbb::blocked_range<std::size_t>& range) {
+            const openvdb::FloatGrid::ConstAccessor accessor = grid.getConstAccessor();
+            Sampler sampler(accessor, grid.transform());  // keeps a reference to the accessor
+            NearestHint hint;
+            for (std::size_t r = range.begin(); r != range.end(); ++r) {
+                if (stopped()) return;
+                const std::size_t end = std::min(size, (r + 1) * kLookupRun);
+                for (std::size_t j = r * kLookupRun; j < end; ++j) {
+                    const Vec3& q = order.points[j];
+                    value[order.index[j]] = impl_->value(q, sampler.wsSample(openvdb::Vec3d(q.x(), q.y(), q.z())), hint);
+                }
+                finished += end - r * kLookupRun;
+            }
+        });
+        if (cancelled) throw Interrupted();
+
+        // 3. The rows by sign, in sample order.
+        const std::size_t pos = static_cast<std::size_t>(std::count_if(value.begin(), value.end(), [](float v) { return v > 0.0f; }));
+        reserveMore(all.pos, 4 * pos);
+        reserveMore(all.neg, 4 * (size - pos));
+        for (std::size_t k = 0; k < size; ++k) {
+            std::vector<float>& side = value[k] > 0.0f ? all.pos : all.neg;
+            side.insert(side.end(), {float(x[k].x()), float(x[k].y()), float(x[k].z()), value[k]});
+        }
     }
     return all;
 }
