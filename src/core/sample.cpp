@@ -16,6 +16,7 @@
 #include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <numeric>
 #include <random>
 #include <utility>
 
@@ -176,9 +177,12 @@ struct SdfSampler::Impl {
         if (!(area > 0)) throw InputError("the zero level set has no area");
         const std::size_t g = cdf.size();
         guide.resize(g + 1);
-        for (std::size_t j = 0; j < g; ++j)
-            guide[j] = static_cast<std::uint32_t>(
-                std::upper_bound(cdf.begin(), cdf.end(), double(j) * (area / double(g))) - cdf.begin());
+        std::size_t i = 0;  // upper_bound of each bound in turn (the bounds increase)
+        for (std::size_t j = 0; j < g; ++j) {
+            const double bound = double(j) * (area / double(g));
+            while (i < g && !(bound < cdf[i])) ++i;
+            guide[j] = static_cast<std::uint32_t>(i);
+        }
         guide[g] = static_cast<std::uint32_t>(g);
     }
 
@@ -281,7 +285,7 @@ struct SpaceOrder {
 };
 
 SpaceOrder spaceOrder(const std::vector<Vec3>& x, const Eigen::Matrix3d& Rinv) {
-    constexpr int kBits = 4, kCells = 1 << kBits;
+    constexpr int kBits = 4, kCells = 1 << kBits, kAll = kCells * kCells * kCells;
     auto cellOf = [](double c) {
         const double i = std::floor((c + 1.0) * (0.5 * kCells));
         return static_cast<std::uint32_t>(std::clamp(i, 0.0, double(kCells - 1)));  // NaN: 0
@@ -291,22 +295,33 @@ SpaceOrder spaceOrder(const std::vector<Vec3>& x, const Eigen::Matrix3d& Rinv) {
         spread[v] = 0;
         for (int b = 0; b < kBits; ++b) spread[v] |= ((v >> b) & 1u) << (3 * b);
     }
-    SpaceOrder order{std::vector<Vec3>(x.size()), std::vector<std::uint32_t>(x.size())};
-    std::vector<std::uint16_t> cell(x.size());
-    std::vector<std::uint32_t> start(std::size_t(1) << (3 * kBits), 0);
-    for (std::size_t i = 0; i < x.size(); ++i) {
-        const Vec3 q = Rinv * x[i];
-        cell[i] = static_cast<std::uint16_t>(spread[cellOf(q.x())] | spread[cellOf(q.y())] << 1 |
-                                             spread[cellOf(q.z())] << 2);
-        ++start[cell[i]];
-    }
+    // The sort in slices at once: each slice counts its cells, then places
+    // its samples after those of every cell before and of the slices before
+    // in the same cell: the serial sort's order, whatever the threads.
+    const std::size_t n = x.size(), slices = (n + kSampleChunk - 1) / kSampleChunk;
+    std::vector<std::uint16_t> cell(n);
+    std::vector<std::uint32_t> start(slices * kAll, 0);  // slice by slice
+    tbb::parallel_for(std::size_t(0), slices, [&](std::size_t t) {
+        std::uint32_t* count = &start[t * kAll];
+        for (std::size_t i = t * kSampleChunk; i < std::min(n, (t + 1) * kSampleChunk); ++i) {
+            const Vec3 q = Rinv * x[i];
+            cell[i] = static_cast<std::uint16_t>(spread[cellOf(q.x())] | spread[cellOf(q.y())] << 1 |
+                                                 spread[cellOf(q.z())] << 2);
+            ++count[cell[i]];
+        }
+    });
     std::uint32_t sum = 0;
-    for (std::uint32_t& s : start) sum += std::exchange(s, sum);
-    for (std::size_t i = 0; i < x.size(); ++i) {
-        const std::uint32_t j = start[cell[i]]++;
-        order.points[j] = Rinv * x[i];
-        order.index[j] = static_cast<std::uint32_t>(i);
-    }
+    for (int c = 0; c < kAll; ++c)
+        for (std::size_t t = 0; t < slices; ++t) sum += std::exchange(start[t * kAll + c], sum);
+    SpaceOrder order{std::vector<Vec3>(n), std::vector<std::uint32_t>(n)};
+    tbb::parallel_for(std::size_t(0), slices, [&](std::size_t t) {
+        std::uint32_t* next = &start[t * kAll];
+        for (std::size_t i = t * kSampleChunk; i < std::min(n, (t + 1) * kSampleChunk); ++i) {
+            const std::uint32_t j = next[cell[i]]++;
+            order.points[j] = Rinv * x[i];
+            order.index[j] = static_cast<std::uint32_t>(i);
+        }
+    });
     return order;
 }
 
@@ -316,9 +331,10 @@ constexpr std::size_t kChunksPerBlock = 64;
 /// Values looked up per task.
 constexpr std::size_t kLookupRun = 4096;
 
-/// Room for `more` elements, growing geometrically (block after block).
-void reserveMore(std::vector<float>& v, std::size_t more) {
+/// `more` elements more, the room growing geometrically (block after block).
+void growBy(std::vector<float>& v, std::size_t more) {
     if (v.capacity() - v.size() < more) v.reserve(std::max(v.size() + more, 2 * v.capacity()));
+    v.resize(v.size() + more);
 }
 
 }  // namespace
@@ -396,14 +412,30 @@ SdfSamples SdfSampler::sample(const SampleSettings& settings, int rotation, int 
         });
         if (cancelled) throw Interrupted();
 
-        // 3. The rows by sign, in sample order.
-        const std::size_t pos = static_cast<std::size_t>(std::count_if(value.begin(), value.end(), [](float v) { return v > 0.0f; }));
-        reserveMore(all.pos, 4 * pos);
-        reserveMore(all.neg, 4 * (size - pos));
-        for (std::size_t k = 0; k < size; ++k) {
-            std::vector<float>& side = value[k] > 0.0f ? all.pos : all.neg;
-            side.insert(side.end(), {float(x[k].x()), float(x[k].y()), float(x[k].z()), value[k]});
-        }
+        // 3. The rows by sign, in sample order: each chunk's after those
+        // of the chunks before it.
+        const std::size_t slices = (size + kSampleChunk - 1) / kSampleChunk;
+        std::vector<std::size_t> posBefore(slices + 1, 0);
+        tbb::parallel_for(std::size_t(0), slices, [&](std::size_t t) {
+            const auto begin = value.begin() + t * kSampleChunk;
+            posBefore[t + 1] = static_cast<std::size_t>(std::count_if(
+                begin, begin + std::min(kSampleChunk, size - t * kSampleChunk), [](float v) { return v > 0.0f; }));
+        });
+        std::partial_sum(posBefore.begin(), posBefore.end(), posBefore.begin());
+        const std::size_t pos0 = all.pos.size(), neg0 = all.neg.size();
+        growBy(all.pos, 4 * posBefore[slices]);
+        growBy(all.neg, 4 * (size - posBefore[slices]));
+        tbb::parallel_for(std::size_t(0), slices, [&](std::size_t t) {
+            float* pos = all.pos.data() + pos0 + 4 * posBefore[t];
+            float* neg = all.neg.data() + neg0 + 4 * (t * kSampleChunk - posBefore[t]);
+            for (std::size_t k = t * kSampleChunk; k < std::min(size, (t + 1) * kSampleChunk); ++k) {
+                float*& row = value[k] > 0.0f ? pos : neg;
+                *row++ = float(x[k].x());
+                *row++ = float(x[k].y());
+                *row++ = float(x[k].z());
+                *row++ = value[k];
+            }
+        });
     }
     return all;
 }
