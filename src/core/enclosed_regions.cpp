@@ -2,7 +2,11 @@
 
 #include "detail/phase.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <array>
+#include <atomic>
 #include <limits>
 #include <numeric>
 
@@ -129,22 +133,30 @@ Regions::Regions(const std::vector<Leaf*>& leaves, const Lattice& lattice, std::
     }
     parent_.resize(ids);
     std::iota(parent_.begin(), parent_.end(), 0u);
-    serialPhase(interrupter, "Enclosed regions: union", [&] { joinAcrossFaces(); });
+    {
+        const PhaseScope phase(interrupter, "Enclosed regions: union");
+        joinAcrossFaces();
+    }
     outside_ = parent_[lattice.empty[lattice.cell(0, 0, 0)]];
 }
 
 std::size_t Regions::fill(double eps, float band, float deeper, openvdb::util::NullInterrupter* interrupter) {
-    // each region's largest value: per leaf, then per root in leaf order
-    std::vector<float> peak(parent_.size(), -std::numeric_limits<float>::infinity());
-    for (std::size_t n = 0; n < leaves_.size(); ++n) {
-        if (labels_[n].count == 0) continue;
-        const float* v = leaves_[n]->buffer().data();
-        for (int i = 0; i < kVoxels; ++i)
-            if (v[i] > openAbove_) {
-                float& p = peak[parent_[labels_[n].first + labels_[n].at(i)]];
-                p = std::max(p, v[i]);
-            }
-    }
+    // each region's largest value: per leaf component (in parallel), then
+    // per root (the largest of floats: the same in any order)
+    constexpr float kNone = -std::numeric_limits<float>::infinity();
+    std::vector<float> componentPeak(parent_.size(), kNone);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves_.size(), 64), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t n = r.begin(); n != r.end(); ++n) {
+            if (labels_[n].count == 0) continue;
+            const float* v = leaves_[n]->buffer().data();
+            float* p = &componentPeak[labels_[n].first];  // this leaf's own ids
+            for (int i = 0; i < kVoxels; ++i)
+                if (v[i] > openAbove_) p[labels_[n].at(i)] = std::max(p[labels_[n].at(i)], v[i]);
+        }
+    });
+    std::vector<float> peak(parent_.size(), kNone);
+    for (std::size_t id = 0; id < parent_.size(); ++id)
+        if (componentPeak[id] != kNone) peak[parent_[id]] = std::max(peak[parent_[id]], componentPeak[id]);
     std::vector<std::size_t> flipped(leaves_.size(), 0);
     parallelPhase(interrupter, "Enclosed regions: fill", leaves_.size(), 16, [&](std::size_t b, std::size_t e) {
         for (std::size_t n = b; n < e; ++n) {
@@ -164,45 +176,76 @@ std::size_t Regions::fill(double eps, float band, float deeper, openvdb::util::N
 }
 
 
-std::uint32_t Regions::find(std::uint32_t a) {
-    while (parent_[a] != a) a = parent_[a] = parent_[parent_[a]];
-    return a;
-}
-void Regions::join(std::uint32_t a, std::uint32_t b) {
-    a = find(a);
-    b = find(b);
-    if (a < b) parent_[b] = a;
-    else if (b < a) parent_[a] = b;
-}
+namespace {
+
+// Union-find that threads share: a link goes from the larger root to the
+// smaller, by compare-and-swap, so every path descends and each component's
+// root is its smallest id, whatever order the links came in: the labels
+// the serial union gave (it too let the smaller root win).
+struct SharedUnion {
+    std::vector<std::atomic<std::uint32_t>> parent;
+    explicit SharedUnion(std::size_t n) : parent(n) {
+        for (std::size_t i = 0; i < n; ++i) parent[i].store(std::uint32_t(i), std::memory_order_relaxed);
+    }
+    std::uint32_t find(std::uint32_t a) {
+        for (;;) {
+            const std::uint32_t p = parent[a].load(std::memory_order_relaxed);
+            if (p == a) return a;
+            // halving: a's parent becomes its grandparent, still an ancestor
+            const std::uint32_t g = parent[p].load(std::memory_order_relaxed);
+            std::uint32_t expected = p;
+            if (g != p) parent[a].compare_exchange_weak(expected, g, std::memory_order_relaxed);
+            a = g;
+        }
+    }
+    void join(std::uint32_t a, std::uint32_t b) {
+        for (;;) {
+            a = find(a);
+            b = find(b);
+            if (a == b) return;
+            if (a > b) std::swap(a, b);
+            std::uint32_t expected = b;  // b still a root: hang it under a
+            if (parent[b].compare_exchange_strong(expected, a, std::memory_order_relaxed)) return;
+        }
+    }
+};
+
+}  // namespace
+
 void Regions::joinAcrossFaces() {
     std::array<std::array<int, 64>, 6> faces;
     for (int a = 0; a < 3; ++a)
         for (int side = 0; side < 2; ++side) faces[a * 2 + side] = faceOffsets(a, side);
-    for (std::size_t n = 0; n < leaves_.size(); ++n) {
-        const LeafLabels& L = labels_[n];
-        if (L.count == 0) continue;
-        const Coord c = lattice_.cellOf(leaves_[n]->origin());
-        for (int a = 0; a < 3; ++a)
-            for (int side = 0; side < 2; ++side) {
-                Coord q = c;
-                q[a] += side ? 1 : -1;
-                const std::size_t qc = lattice_.cell(q.x(), q.y(), q.z());
-                const std::array<int, 64>& mine = faces[a * 2 + side];
-                const std::int32_t m = lattice_.leaf[qc];
-                if (m < 0) {
-                    for (int f : mine)
-                        if (open(n, f)) join(L.first + L.at(f), lattice_.empty[qc]);
-                } else if (side == 1 && labels_[m].count > 0) {
-                    const LeafLabels& M = labels_[m];
-                    const std::array<int, 64>& theirs = faces[a * 2];
-                    for (int f = 0; f < 64; ++f)
-                        if (open(n, mine[f]) && open(std::size_t(m), theirs[f]))
-                            join(L.first + L.at(mine[f]), M.first + M.at(theirs[f]));
+    SharedUnion regions(parent_.size());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves_.size(), 64), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t n = r.begin(); n != r.end(); ++n) {
+            const LeafLabels& L = labels_[n];
+            if (L.count == 0) continue;
+            const Coord c = lattice_.cellOf(leaves_[n]->origin());
+            for (int a = 0; a < 3; ++a)
+                for (int side = 0; side < 2; ++side) {
+                    Coord q = c;
+                    q[a] += side ? 1 : -1;
+                    const std::size_t qc = lattice_.cell(q.x(), q.y(), q.z());
+                    const std::array<int, 64>& mine = faces[a * 2 + side];
+                    const std::int32_t m = lattice_.leaf[qc];
+                    if (m < 0) {
+                        for (int f : mine)
+                            if (open(n, f)) regions.join(L.first + L.at(f), lattice_.empty[qc]);
+                    } else if (side == 1 && labels_[m].count > 0) {
+                        const LeafLabels& M = labels_[m];
+                        const std::array<int, 64>& theirs = faces[a * 2];
+                        for (int f = 0; f < 64; ++f)
+                            if (open(n, mine[f]) && open(std::size_t(m), theirs[f]))
+                                regions.join(L.first + L.at(mine[f]), M.first + M.at(theirs[f]));
+                    }
                 }
-            }
-    }
-    for (std::uint32_t i = 0; i < parent_.size(); ++i) find(i);  // flatten: read-only from here
+        }
+    });
+    // every id to its root: read-only from here
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, parent_.size(), 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) parent_[i] = regions.find(std::uint32_t(i));
+    });
 }
-
 
 }  // namespace cloudsdf::detail

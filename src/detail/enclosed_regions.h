@@ -3,8 +3,8 @@
 // band's voxels above a level, in 6-connected components across leaf faces
 // and through the empty space between leaves, and which of them a flood
 // from outside the band cannot reach. Per leaf a flood fill of its 512
-// voxels (in parallel), then a union-find across the leaves' faces (serial,
-// the smaller root winning, so the labels do not depend on the threads).
+// voxels, then a union-find across the leaves' faces (the smaller root
+// winning, so the labels do not depend on the threads), both in parallel.
 //
 //     Lattice lattice(leaves, emptyCount);                // leaves sorted by origin
 //     Regions beyond(leaves, lattice, emptyCount, level, interrupter);
@@ -76,9 +76,8 @@ public:
     std::size_t fill(double eps, float band, float deeper, openvdb::util::NullInterrupter* interrupter);
 
 private:
-    std::uint32_t find(std::uint32_t a);
-    // the smaller root wins: the representatives do not depend on the order
-    void join(std::uint32_t a, std::uint32_t b);
+    // the union across faces, in parallel; each region's representative is
+    // its smallest id, whatever the threads
     void joinAcrossFaces();
 
     const std::vector<Leaf*>& leaves_;
