@@ -392,24 +392,28 @@ SdfSamples SdfSampler::sample(const SampleSettings& settings, int rotation, int 
         });
         if (cancelled) throw Interrupted();
 
-        // 2. The values at R^-1 x, in space order (any order gives the same).
-        const SpaceOrder order = spaceOrder(x, Rinv);
-        std::vector<float> value(size);
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, (size + kLookupRun - 1) / kLookupRun, 1),
-                          [&](const tbb::blocked_range<std::size_t>& range) {
-            const openvdb::FloatGrid::ConstAccessor accessor = grid.getConstAccessor();
-            Sampler sampler(accessor, grid.transform());  // keeps a reference to the accessor
-            NearestHint hint;
-            for (std::size_t r = range.begin(); r != range.end(); ++r) {
-                if (stopped()) return;
-                const std::size_t end = std::min(size, (r + 1) * kLookupRun);
-                for (std::size_t j = r * kLookupRun; j < end; ++j) {
-                    const Vec3& q = order.points[j];
-                    value[order.index[j]] = impl_->value(q, sampler.wsSample(openvdb::Vec3d(q.x(), q.y(), q.z())), hint);
+        // 2. The values at R^-1 x, in space order (any order gives the same;
+        // the order is freed before the rows are made).
+        const std::vector<float> value = [&] {
+            const SpaceOrder order = spaceOrder(x, Rinv);
+            std::vector<float> v(size);
+            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, (size + kLookupRun - 1) / kLookupRun, 1),
+                              [&](const tbb::blocked_range<std::size_t>& range) {
+                const openvdb::FloatGrid::ConstAccessor accessor = grid.getConstAccessor();
+                Sampler sampler(accessor, grid.transform());  // keeps a reference to the accessor
+                NearestHint hint;
+                for (std::size_t r = range.begin(); r != range.end(); ++r) {
+                    if (stopped()) return;
+                    const std::size_t end = std::min(size, (r + 1) * kLookupRun);
+                    for (std::size_t j = r * kLookupRun; j < end; ++j) {
+                        const Vec3& q = order.points[j];
+                        v[order.index[j]] = impl_->value(q, sampler.wsSample(openvdb::Vec3d(q.x(), q.y(), q.z())), hint);
+                    }
+                    finished += end - r * kLookupRun;
                 }
-                finished += end - r * kLookupRun;
-            }
-        });
+            });
+            return v;
+        }();
         if (cancelled) throw Interrupted();
 
         // 3. The rows by sign, in sample order: each chunk's after those
