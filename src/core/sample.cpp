@@ -186,23 +186,34 @@ struct SdfSampler::Impl {
         guide[g] = static_cast<std::uint32_t>(g);
     }
 
-    /// A point uniformly by area on the mesh.
-    Vec3 surfacePoint(Rng& rng) const {
-        const double u = rng.uniform(), target = u * area;
+    /// What a point uniformly by area on the mesh draws: which share of the
+    /// area (u), and where in its triangle (r1, r2).
+    struct Draw {
+        double u, r1, r2;
+    };
+    static Draw draw(Rng& rng) {
+        const double u = rng.uniform();
+        const double r1 = std::sqrt(rng.uniform()), r2 = rng.uniform();
+        return {u, r1, r2};
+    }
+    /// The point a draw names.
+    Vec3 pointAt(const Draw& d) const {
+        const double target = d.u * area;
         // The triangle is the first whose running sum passes target: a
         // binary search, started from the guide's bracket. target lies
         // between bucket j's bounds (j = floor(u g)) up to rounding, far
         // inside one bucket's width either side, so the answer lies in
         // [guide[j - 1], guide[j + 2]] and the search there finds it.
-        const std::size_t g = cdf.size(), j = std::min(g - 1, static_cast<std::size_t>(u * double(g)));
+        const std::size_t g = cdf.size(), j = std::min(g - 1, static_cast<std::size_t>(d.u * double(g)));
         auto it = std::upper_bound(cdf.begin() + guide[j > 0 ? j - 1 : 0],
                                    cdf.begin() + guide[std::min(g, j + 2)], target);
         const std::size_t i = std::min<std::size_t>(it - cdf.begin(), cdf.size() - 1);
         const auto& t = mesh.triangles[i];
-        const double r1 = std::sqrt(rng.uniform()), r2 = rng.uniform();
-        return (1.0 - r1) * mesh.vertices[t[0]] + r1 * (1.0 - r2) * mesh.vertices[t[1]] +
-               r1 * r2 * mesh.vertices[t[2]];
+        return (1.0 - d.r1) * mesh.vertices[t[0]] + d.r1 * (1.0 - d.r2) * mesh.vertices[t[1]] +
+               d.r1 * d.r2 * mesh.vertices[t[2]];
     }
+    /// A point uniformly by area on the mesh.
+    Vec3 surfacePoint(Rng& rng) const { return pointAt(draw(rng)); }
 };
 
 namespace {
@@ -373,15 +384,26 @@ SdfSamples SdfSampler::sample(const SampleSettings& settings, int rotation, int 
                 Rng rng(streamSeed(settings.seed, kTrainingStream, rotation, c));
                 const std::uint64_t begin = std::uint64_t(c) * kSampleChunk;
                 const std::uint64_t end = std::min<std::uint64_t>(n, begin + kSampleChunk);
+                // near pairs in batches: first every draw, in stream order,
+                // then the lookups, which miss the caches (the area table,
+                // the triangles) and overlap when no call lies between them
+                constexpr std::size_t kBatch = 32;
+                Impl::Draw draws[kBatch];
+                double g[kBatch][6];
                 std::uint64_t k = begin;
-                for (; k < std::min(end, near); k += 2) {
-                    const Vec3 p = R * impl_->surfacePoint(rng);
-                    double g[6];
-                    rng.normal2(g[0], g[1]);
-                    rng.normal2(g[2], g[3]);
-                    rng.normal2(g[4], g[5]);
-                    x[k - first] = p + s1 * Vec3(g[0], g[1], g[2]);
-                    if (k + 1 < near) x[k + 1 - first] = p + s2 * Vec3(g[3], g[4], g[5]);
+                while (k < std::min(end, near)) {
+                    const std::size_t pairs = std::min<std::uint64_t>(kBatch, (std::min(end, near) - k + 1) / 2);
+                    for (std::size_t b = 0; b < pairs; ++b) {
+                        draws[b] = Impl::draw(rng);
+                        rng.normal2(g[b][0], g[b][1]);
+                        rng.normal2(g[b][2], g[b][3]);
+                        rng.normal2(g[b][4], g[b][5]);
+                    }
+                    for (std::size_t b = 0; b < pairs; ++b, k += 2) {
+                        const Vec3 p = R * impl_->pointAt(draws[b]);
+                        x[k - first] = p + s1 * Vec3(g[b][0], g[b][1], g[b][2]);
+                        if (k + 1 < near) x[k + 1 - first] = p + s2 * Vec3(g[b][3], g[b][4], g[b][5]);
+                    }
                 }
                 for (k = std::max(begin, near); k < end; ++k) {
                     const double u = rng.uniform(), v = rng.uniform(), w = rng.uniform();
