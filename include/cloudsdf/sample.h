@@ -26,7 +26,9 @@
 // Determinism: the samples are cut into fixed chunks of kSampleChunk; chunk c
 // of copy j draws from its own std::mt19937_64 stream, seeded from
 // (seed, j, c) alone, with hand-written uniform and Gaussian transforms, and
-// the chunks are concatenated in order. The result is identical for any
+// the chunks are concatenated in order (their values are looked up in space
+// order, a block of chunks at a time, and put back in sample order: the
+// lookups' order changes no value). The result is identical for any
 // thread count and from run to run (the Gaussian uses libm's log/cos/sin, so
 // another C library could differ in the last bit); copy 0 of K equals the
 // unrotated sample.

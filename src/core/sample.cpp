@@ -299,7 +299,7 @@ SpaceOrder spaceOrder(const std::vector<Vec3>& x, const Eigen::Matrix3d& Rinv) {
     constexpr int kBits = 4, kCells = 1 << kBits, kAll = kCells * kCells * kCells;
     auto cellOf = [](double c) {
         const double i = std::floor((c + 1.0) * (0.5 * kCells));
-        return static_cast<std::uint32_t>(std::clamp(i, 0.0, double(kCells - 1)));  // NaN: 0
+        return i >= 0 ? static_cast<std::uint32_t>(std::min(i, double(kCells - 1))) : 0u;  // NaN: 0
     };
     std::uint32_t spread[kCells];  // 4 bits to every third of 12
     for (std::uint32_t v = 0; v < std::uint32_t(kCells); ++v) {
