@@ -251,7 +251,10 @@ int benchDownstream(const std::string& cloudPath, int repeat, const ConvertSetti
     const std::vector<Stage> stages{
         {"read .vdb", [&] { readVolume(vdb); }},
         {"sample 500k + npz", [&] {
-             const SdfVolume volume = readVolume(vdb);  // the sampler keeps a reference
+             // with the cloud, as `cloudsdf sample` reads it: the values beyond
+             // the band search its surface points (without them they stay
+             // +-band, and this stage timed less work than users run)
+             const SdfVolume volume = readVolume(vdb, true);  // the sampler keeps a reference
              const SdfSampler sampler(volume);
              writeSampleFiles(sampler, SampleSettings{}, {dir + ".npz", "", ""});
          }},
