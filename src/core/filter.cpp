@@ -8,6 +8,7 @@
 #include "cloudsdf/filter.h"
 
 #include "cloudsdf/error.h"
+#include "detail/kd_tree.h"
 #include "detail/pcl_reference.h"
 #include "detail/point_tree.h"
 
@@ -45,8 +46,9 @@ std::vector<int> parallelOutlierRemoval(const std::vector<std::array<float, 3>>&
     // distances, summed from the nearest out as PCL's FLANN search returns
     // them, 3-4x faster than pcl::search::KdTree (docs/performance.md).
     const FloatCloud data{cloud};
-    FloatTree tree(3, data, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-    tree.buildIndex();
+    detail::TreeNodes nodes;
+    FloatTree tree(3, data, detail::unbuiltTree());
+    detail::buildTree(tree, nodes);
     const int n = int(cloud.size());
     const int searcherK = settings.neighbors + 1;  // the query finds itself
     std::vector<float> distances(n);

@@ -17,6 +17,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -213,11 +214,27 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
     const std::vector<int> order = visibility.sweepOrder();
     const int k = int(order.size());
     const int batch = std::clamp(tbb::this_task_arena::max_concurrency(), 1, k);
+    // The next batch's hulls are built while this batch's are asked: the
+    // hulls of a batch take unequal times (5 - 28 ms on spot), and a thread
+    // done with its own would otherwise wait for the other's.
+    using Hulls = std::vector<std::optional<ViewHull>>;
+    const auto build = [&](Hulls& hulls, int first, tbb::task_group& group) {
+        hulls.assign(std::size_t(std::min(batch, k - first)), std::nullopt);
+        for (std::size_t j = 0; j < hulls.size(); ++j)
+            group.run([&hulls, &visibility, &order, subset, first, j] {
+                hulls[j].emplace(visibility.signHull(order[std::size_t(first) + j], subset));
+            });
+    };
+    Hulls hulls, next;
+    {
+        tbb::task_group group;
+        build(hulls, 0, group);
+        group.wait();
+    }
     for (int first = 0; first < k && !open.empty(); first += batch) {
         if (interrupter && interrupter->wasInterrupted(100 * first / k)) throw Interrupted();
-        const int m = std::min(batch, k - first);
-        std::vector<std::optional<ViewHull>> hulls(m);
-        tbb::parallel_for(0, m, [&](int j) { hulls[j].emplace(visibility.signHull(order[first + j], subset)); });
+        tbb::task_group group;
+        if (first + batch < k) build(next, first + batch, group);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, open.size(), 4), [&](const auto& range) {
             // per hull, the facet its last query left through (ViewHull::sees)
             std::vector<std::uint32_t> facetHint(hulls.size(), ~0u);
@@ -253,8 +270,10 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
                 }
             }
         });
+        group.wait();
         open.erase(std::remove_if(open.begin(), open.end(), [&](std::size_t l) { return pending[l].unseen.isOff(); }),
                    open.end());
+        std::swap(hulls, next);
     }
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, open.size(), 16), [&](const auto& range) {
         for (std::size_t i = range.begin(); i != range.end(); ++i) {

@@ -12,6 +12,7 @@
 // disk of radius R around a point lies wholly on the sheet -- and carried
 // from there to the points near the edges.
 #include "detail/cell_grid.h"
+#include "detail/kd_tree.h"
 #include "cloudsdf/cloud.h"
 
 #include <nanoflann.hpp>
@@ -119,8 +120,8 @@ private:
                                                      std::uint32_t>;
     const Tree& tree() const {
         std::call_once(treeBuilt_, [this] {
-            tree_ = std::make_unique<Tree>(3, adaptor_, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-            tree_->buildIndex();
+            tree_ = std::make_unique<Tree>(3, adaptor_, unbuiltTree());
+            buildTree(*tree_, nodes_);
         });
         return *tree_;
     }
@@ -129,6 +130,7 @@ private:
     CellGrid grid_;
     Adaptor adaptor_{&points_};
     mutable std::once_flag treeBuilt_;
+    mutable TreeNodes nodes_;  // before tree_: its nodes outlive it
     mutable std::unique_ptr<Tree> tree_;
 };
 

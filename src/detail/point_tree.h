@@ -4,6 +4,7 @@
 // (sample.cpp) search. (The outlier filter searches a float copy of the
 // cloud, as PCL has it, with its own adaptor: src/core/filter.cpp.)
 #include "cloudsdf/cloud.h"
+#include "detail/kd_tree.h"
 
 #include <nanoflann.hpp>
 
@@ -39,9 +40,8 @@ inline double treeSquaredDistance(const Vec3& x, double px, double py, double pz
 
 class PointTree {
 public:
-    explicit PointTree(PointCloud points)
-        : data_{std::move(points)}, tree_(3, data_, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
-        tree_.buildIndex();
+    explicit PointTree(PointCloud points) : data_{std::move(points)}, tree_(3, data_, unbuiltTree()) {
+        buildTree(tree_, nodes_);
     }
     PointTree(const PointTree&) = delete;  // the tree points into data_
     PointTree& operator=(const PointTree&) = delete;
@@ -115,6 +115,7 @@ private:
     };
 
     Adaptor data_;
+    TreeNodes nodes_;  // before tree_: its nodes outlive it
     Tree tree_;
 };
 
