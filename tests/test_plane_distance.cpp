@@ -221,3 +221,33 @@ TEST(PlaneDistance, NoisyCloudsAreSmoothedTowardsTheTrueSurface) {
     EXPECT_LT(errAdapted, 0.7 * errFixed) << errAdapted << " " << errFixed;
     EXPECT_LT(errAdapted, 0.0015);
 }
+
+// The solid sign's gate asks each surface point's few nearest points;
+// pointNeighbours hands them over from the plane fit's search for more.
+// The same indices, in the same order, as a search for exactly k, for every
+// point of noisy and repeated clouds; beyond the kept six, and for a cloud
+// too small to have searched, it searches.
+TEST(PlaneDistance, PointNeighboursAreTheSearchsAnswer) {
+    PointCloud repeated = randomTorus(4000, 0.7, 0.25, 9);
+    for (std::size_t i = 0; i < 1500; ++i) repeated.push_back(repeated[i * 5]);  // equal distances
+    PointCloud noisy = randomSphere(6000, 0.02, 4);
+    PointCloud few{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)};
+    for (const PointCloud* points : {&repeated, &noisy, &few}) {
+        PlaneDistanceSettings settings;
+        for (const int neighbours : {10, 3}) {  // 3: the fit searches only 4, fewer than the gate's 6
+            settings.normalNeighbors = neighbours;
+            const PlaneDistance plane(*points, settings);
+            std::size_t compared = 0;
+            for (std::size_t i = 0; i < points->size(); ++i)
+                for (const std::size_t k : {std::size_t(1), std::size_t(6), std::size_t(8)}) {
+                    std::uint32_t a[32], b[32];
+                    double d2[32];
+                    const std::size_t found = plane.nearest((*points)[i], k, a, d2);
+                    ASSERT_EQ(plane.pointNeighbours(i, k, b), found) << i << " " << k;
+                    for (std::size_t j = 0; j < found; ++j) ASSERT_EQ(a[j], b[j]) << i << " " << k << " " << j;
+                    ++compared;
+                }
+            EXPECT_EQ(compared, 3 * points->size());
+        }
+    }
+}

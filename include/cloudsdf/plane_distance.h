@@ -88,6 +88,9 @@ public:
     /// The k (1 .. 32) nearest points to x, nearest first: their indices into
     /// points() and squared distances. Returns how many were found.
     std::size_t nearest(const Vec3& x, std::size_t k, std::uint32_t* index, double* squaredDistance) const;
+    /// nearest(points()[i], k, ...)'s indices, without a search for k up to
+    /// 6: kept from the plane fit's search for more (the first k of it).
+    std::size_t pointNeighbours(std::size_t i, std::size_t k, std::uint32_t* index) const;
 
     const PointCloud& points() const;
     /// Unit normals of the fitted planes, unoriented (#P_s).

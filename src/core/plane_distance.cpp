@@ -226,6 +226,12 @@ struct PlaneDistance::Impl {
     // distance takes widen - 1 (0 .. 1) of it. Empty when widen is 1.
     struct Quadric { double offset = 0; Vec3 slope = Vec3::Zero(); double curvature = 0; };
     std::vector<Quadric> quadric;
+    // Each point's nearest few (itself first) from the plane fit's search,
+    // for pointNeighbours(): the first k of a search for more are the k
+    // nearest, in the same order.
+    static constexpr std::size_t kKept = 6;
+    std::vector<std::uint32_t> kept;    // kKept per point
+    std::vector<std::uint8_t> keptCount;
     Impl(const PointCloud& p, const PlaneDistanceSettings& s)
         : settings(s), tree(p) {}
 };
@@ -247,6 +253,8 @@ PlaneDistance::PlaneDistance(const PointCloud& points, const PlaneDistanceSettin
     const std::size_t n = points.size();
     impl_->normals.assign(n, Vec3::Zero());
     impl_->spacing.assign(n, 0.0);
+    impl_->kept.assign(n * Impl::kKept, 0);
+    impl_->keptCount.assign(n, 0);
     const int k = std::min<int>(settings.normalNeighbors, int(n) - 1);
     // The cloud's noise decides how widely the planes are fitted and
     // blended: wide enough to average noise away, narrow where the cloud is
@@ -278,6 +286,9 @@ PlaneDistance::PlaneDistance(const PointCloud& points, const PlaneDistanceSettin
             if (k < 1) continue;
             const std::size_t found =
                 impl_->tree.nearest(points[i], kNormal + 1, idx.data(), d2.data());
+            const std::size_t kept = std::min(found, Impl::kKept);
+            std::copy(idx.begin(), idx.begin() + std::ptrdiff_t(kept), impl_->kept.begin() + std::ptrdiff_t(i * Impl::kKept));
+            impl_->keptCount[i] = std::uint8_t(kept);
             const std::size_t kth = std::min<std::size_t>(found - 1, std::size_t(k));
             impl_->spacing[i] = std::sqrt(d2[kth]) * std::sqrt(M_PI / double(kth));
             if (found < 3) continue;
@@ -332,6 +343,19 @@ std::size_t PlaneDistance::nearest(const Vec3& x, std::size_t k, std::uint32_t* 
 double PlaneDistance::operator()(const Vec3& x) const {
     double nearest = 0;
     return (*this)(x, nearest);
+}
+
+std::size_t PlaneDistance::pointNeighbours(std::size_t i, std::size_t k, std::uint32_t* index) const {
+    const Impl& m = *impl_;
+    const std::size_t n = m.tree.points().size();
+    k = std::clamp<std::size_t>(k, 1, kMaxQuery);
+    if (k <= Impl::kKept && m.keptCount[i] >= std::min(k, n)) {
+        const std::size_t found = std::min<std::size_t>(k, m.keptCount[i]);
+        std::copy_n(m.kept.begin() + std::ptrdiff_t(i * Impl::kKept), found, index);
+        return found;
+    }
+    double squaredDistance[kMaxQuery];
+    return m.tree.nearest(m.tree.points()[i], k, index, squaredDistance);
 }
 
 void PlaneDistance::pointsWithin(const Vec3& x, double radius, std::vector<std::uint32_t>& index) const {

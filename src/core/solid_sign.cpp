@@ -126,9 +126,8 @@ std::size_t windVoxels(const std::vector<Leaf*>& leaves, const std::vector<const
     std::vector<std::int32_t> gate(surface.size(), -1);
     parallelPhase(interrupter, "Closed parts: gate", surface.size(), 256, [&](std::size_t b, std::size_t e) {
         std::uint32_t idx[32];
-        double d2[32];
         for (std::size_t j = b; j < e; ++j) {
-            const std::size_t found = plane.nearest(surface[j], std::size_t(kGateNeighbors), idx, d2);
+            const std::size_t found = plane.pointNeighbours(j, std::size_t(kGateNeighbors), idx);
             for (std::size_t i = 0; i < found; ++i)
                 if (confident[idx[i]]) {
                     gate[j] = std::int32_t(idx[i]);
