@@ -82,6 +82,16 @@ public:
     /// points the blend found (nearest(x, k, ...)'s answer), or count 0.
     double distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance,
                                Neighbours* searched = nullptr) const;
+    /// How many nearest points distanceFromNearest searches for x whose
+    /// nearest point is this (settings().queryNeighbors), or 0 where x lies
+    /// beyond the blend and no search is made.
+    std::size_t blendNeighbours(std::uint32_t nearestIndex, double squaredDistance) const;
+    /// distanceFromNearest with its search's answer already found: the
+    /// blendNeighbours() nearest points of x as nearest() gives them (`found`
+    /// of them: indices and squared distances). Only where blendNeighbours > 0.
+    double distanceFromNeighbours(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance,
+                                  const std::uint32_t* index, const double* squaredDistances, std::size_t found,
+                                  Neighbours* searched = nullptr) const;
     /// Appends the index of every point closer than `radius` to x (the
     /// tree's order: deterministic, not sorted).
     void pointsWithin(const Vec3& x, double radius, std::vector<std::uint32_t>& index) const;
@@ -149,6 +159,8 @@ public:
     /// count 0 in point mode).
     double distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance,
                                PlaneDistance::Neighbours* searched = nullptr) const;
+    /// PlaneDistance::blendNeighbours in plane mode; 0 in point mode.
+    std::size_t blendNeighbours(std::uint32_t nearestIndex, double squaredDistance) const;
     /// eq. (3) whatever the mode: 1-Lipschitz, for conservative culling
     /// (dist(x) >= pointDistance(x) - cover * h, and equal beyond blendEnd * h).
     double pointDistance(const Vec3& x) const { return plane_->pointDistance(x); }

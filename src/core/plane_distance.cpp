@@ -373,22 +373,33 @@ double PlaneDistance::operator()(const Vec3& x, double& nearest, std::uint32_t* 
     return distanceFromNearest(x, i, d2);
 }
 
+std::size_t PlaneDistance::blendNeighbours(std::uint32_t nearestIndex, double squaredDistance) const {
+    const Impl& m = *impl_;
+    const double h = m.spacing[nearestIndex];
+    if (!(h > 0)) return 0;
+    if (std::sqrt(squaredDistance) >= m.settings.blendEnd * h) return 0;  // beyond the blend: eq. (3)
+    return std::size_t(m.settings.queryNeighbors);
+}
+
 double PlaneDistance::distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance,
                                           Neighbours* searched) const {
     static_assert(sizeof(Neighbours::index) / sizeof(std::uint32_t) == kMaxQuery, "room for the widest query");
-    const Impl& m = *impl_;
-    const PlaneDistanceSettings& ps = m.settings;
     if (searched) searched->count = 0;
+    if (blendNeighbours(nearestIndex, squaredDistance) == 0) return std::sqrt(squaredDistance);
     std::uint32_t idx[kMaxQuery];
     double d2[kMaxQuery];
-    idx[0] = nearestIndex;
-    d2[0] = squaredDistance;
-    const double d0 = std::sqrt(d2[0]);
-    const double h = m.spacing[idx[0]];
-    if (!(h > 0)) return d0;
+    const std::size_t found = impl_->tree.nearest(x, std::size_t(impl_->settings.queryNeighbors), idx, d2);
+    return distanceFromNeighbours(x, nearestIndex, squaredDistance, idx, d2, found, searched);
+}
+
+double PlaneDistance::distanceFromNeighbours(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance,
+                                             const std::uint32_t* idx, const double* d2, std::size_t found,
+                                             Neighbours* searched) const {
+    const Impl& m = *impl_;
+    const PlaneDistanceSettings& ps = m.settings;
+    const double d0 = std::sqrt(squaredDistance);
+    const double h = m.spacing[nearestIndex];
     const double end = ps.blendEnd * h;
-    if (d0 >= end) return d0;
-    const std::size_t found = m.tree.nearest(x, std::size_t(ps.queryNeighbors), idx, d2);
     if (searched) {
         std::copy(idx, idx + found, searched->index);
         searched->count = found;
@@ -437,6 +448,10 @@ const PlaneDistanceSettings& PlaneDistance::settings() const { return impl_->set
 double PlaneDistance::noise() const { return impl_->noise; }
 double PlaneDistance::noiseKurtosis() const { return impl_->kurtosis; }
 double PlaneDistance::widening() const { return impl_->widen; }
+
+std::size_t SurfaceDistance::blendNeighbours(std::uint32_t nearestIndex, double squaredDistance) const {
+    return mode_ == DistanceMode::Plane ? plane_->blendNeighbours(nearestIndex, squaredDistance) : 0;
+}
 
 double SurfaceDistance::distanceFromNearest(const Vec3& x, std::uint32_t nearestIndex, double squaredDistance,
                                             PlaneDistance::Neighbours* searched) const {

@@ -5,6 +5,7 @@
 #include "cloudsdf/error.h"
 #include "cloudsdf/solid_sign.h"
 #include "detail/box_nearest.h"
+#include "detail/cube_neighbours.h"
 #include "detail/phase.h"
 #include "detail/vdb_check.h"
 
@@ -114,11 +115,38 @@ struct LeafNearest {
     std::array<std::uint32_t, 512> index;
     std::array<double, 512> squaredDistance;
     std::array<Vec3, 512> centre;  ///< the voxel's centre, as the transform gives it
+    /// The blend's k nearest where the voxel's cube found them (cube_neighbours.h):
+    /// slot[n] * k into the two lists; the tree searches for the others.
+    openvdb::util::NodeMask<3> blended;
+    std::array<std::uint16_t, 512> slot;
+    std::size_t k = 0;
+    std::vector<std::uint32_t> neighbourIndex;
+    std::vector<double> neighbourSquaredDistance;
+    /// Empty again, keeping the lists' memory (one per thread is reused).
+    void clear() {
+        found.setOff();
+        blended.setOff();
+        k = 0;
+        neighbourIndex.clear();
+        neighbourSquaredDistance.clear();
+    }
 };
 
+/// The radius a cube gathers the blend's points within, beyond its half
+/// diagonal, in spacings h of its first voxel's nearest point: the blend
+/// reaches blendEnd h, and the k nearest a further sqrt(k_h / pi) h (k_h the
+/// spacing's neighbour count). 0.8 of that left 0.3% of spot's voxels to
+/// the tree, at 124 points a list (1.0: 0.03%, 174 points).
+constexpr double kGatherShare = 0.8;
+// The first scan keeps the points within d0^2 + this (k + 1) h^2 / pi: on a
+// sheet of spacing h, 1.5 times the area that holds the k + 1 nearest.
+constexpr double kGuessArea = 1.5;
+
 /// False: no voxel of the leaf has a point within `cap`.
-bool nearestInLeaf(const Coord& origin, const PlaneDistance& cloud, const openvdb::math::Transform& transform,
+bool nearestInLeaf(const Coord& origin, const SurfaceDistance& distance, const openvdb::math::Transform& transform,
                    double voxel, double cap, LeafNearest& out) {
+    const PlaneDistance& cloud = distance.plane();
+    const auto blendCount = [&](std::uint32_t i, double d2) { return distance.blendNeighbours(i, d2); };
     auto world = [&](const openvdb::Vec3d& index) {
         const openvdb::Vec3d w = transform.indexToWorld(index);
         return Vec3(w.x(), w.y(), w.z());
@@ -129,10 +157,17 @@ bool nearestInLeaf(const Coord& origin, const PlaneDistance& cloud, const openvd
     // Two levels: a 4^3 cube's candidates are few enough to scan per voxel;
     // a third level of 2^3 cubes, or none (each voxel scanning the leaf's),
     // cost more (docs/performance.md, Session 13).
+    const PlaneDistanceSettings& blend = cloud.settings();
+    const double neighbourReach = blend.blendEnd + std::sqrt(double(blend.normalNeighbors) / M_PI);
+    thread_local detail::CubeNeighbours neighbours;
+    std::uint32_t rowIndex[4][detail::CubeNeighbours::kMaxK];
+    double rowSquared[4][detail::CubeNeighbours::kMaxK];
     for (int c4 = 0; c4 < 8; ++c4) {
         const Coord a(c4 & 4 ? 4 : 0, c4 & 2 ? 4 : 0, c4 & 1 ? 4 : 0);
-        const detail::BoxNearest cube(leaf, world(o + a.asVec3d() + openvdb::Vec3d(1.5)), 1.5 * voxel);
+        const Vec3 cubeCentre = world(o + a.asVec3d() + openvdb::Vec3d(1.5));
+        const detail::BoxNearest cube(leaf, cubeCentre, 1.5 * voxel);
         if (cube.empty()) continue;
+        neighbours.clear();
         static_assert(detail::BoxNearest::kRow == 4, "a row is the cube's side");
         for (int i = 0; i < 4; ++i)
             for (int j = 0; j < 4; ++j) {
@@ -143,11 +178,35 @@ bool nearestInLeaf(const Coord& origin, const PlaneDistance& cloud, const openvd
                 double squaredDistance[4];
                 for (int k = 0; k < 4; ++k) centre[k] = out.centre[n0 + k] = world((origin + a + Coord(i, j, k)).asVec3d());
                 const unsigned found = cube.nearestAlongZ(centre, index, squaredDistance);
+                unsigned want = 0;
+                double guess2[4] = {};
                 for (int k = 0; k < 4; ++k)
                     if (found & (1u << k)) {
                         out.index[n0 + k] = index[k];
                         out.squaredDistance[n0 + k] = squaredDistance[k];
                         out.found.setOn(n0 + k);
+                        const std::size_t q = blendCount(index[k], squaredDistance[k]);
+                        if (q == 0) continue;
+                        out.k = q;
+                        const double h = cloud.spacing()[index[k]];
+                        guess2[k] = squaredDistance[k] + kGuessArea * double(q + 1) / M_PI * h * h;
+                        want |= 1u << k;
+                    }
+                if (!want || out.k > detail::CubeNeighbours::kMaxK) continue;
+                if (!neighbours.gathered()) {
+                    int k0 = 0;
+                    while (!(want >> k0 & 1)) ++k0;
+                    const double h = cloud.spacing()[index[k0]];
+                    neighbours.gather(cloud, cubeCentre, 1.5 * std::sqrt(3.0) * voxel + kGatherShare * neighbourReach * h);
+                }
+                const unsigned done = neighbours.nearestAlongZ(centre, want, out.k, guess2, rowIndex, rowSquared);
+                for (int k = 0; k < 4; ++k)
+                    if (done & (1u << k)) {
+                        out.blended.setOn(n0 + k);
+                        out.slot[n0 + k] = std::uint16_t(out.neighbourIndex.size() / out.k);
+                        out.neighbourIndex.insert(out.neighbourIndex.end(), rowIndex[k], rowIndex[k] + out.k);
+                        out.neighbourSquaredDistance.insert(out.neighbourSquaredDistance.end(), rowSquared[k],
+                                                            rowSquared[k] + out.k);
                     }
             }
     }
@@ -162,17 +221,25 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
     const float fBand = float(shape.band);
     // A voxel whose nearest point lies beyond reach + slack has dist >=
     // reach (CloudSdf::distanceSlack): |f| >= band whatever the sign.
-    LeafNearest nearest;
-    if (!nearestInLeaf(leaf.origin(), sdf.surfaceDistance().plane(), transform, shape.voxel,
-                       reach + sdf.distanceSlack(), nearest))
+    thread_local LeafNearest nearest;  // 30 KB and two lists: not allocated per leaf
+    nearest.clear();
+    if (!nearestInLeaf(leaf.origin(), sdf.surfaceDistance(), transform, shape.voxel, reach + sdf.distanceSlack(),
+                       nearest))
         return;
     PlaneDistance::Neighbours searched;
     for (auto v = leaf.beginValueAll(); v; ++v) {
         double d = reach;
         const int n = int(v.pos());
         if (nearest.found.isOn(n)) {
-            d = sdf.surfaceDistance().distanceFromNearest(nearest.centre[n], nearest.index[n],
-                                                          nearest.squaredDistance[n], &searched);
+            if (nearest.blended.isOn(n)) {
+                const std::size_t at = std::size_t(nearest.slot[n]) * nearest.k;
+                d = sdf.surfaceDistance().plane().distanceFromNeighbours(
+                    nearest.centre[n], nearest.index[n], nearest.squaredDistance[n], &nearest.neighbourIndex[at],
+                    &nearest.neighbourSquaredDistance[at], nearest.k, &searched);
+            } else {
+                d = sdf.surfaceDistance().distanceFromNearest(nearest.centre[n], nearest.index[n],
+                                                              nearest.squaredDistance[n], &searched);
+            }
             if (d < shape.recordNearest) {
                 pending.nearest.recorded.setOn(n);
                 pending.nearest.nearest.push_back(nearest.index[n]);
