@@ -9,15 +9,14 @@ void CubeNeighbours::gather(const PlaneDistance& cloud, const Vec3& centre, doub
     gathered_ = true;
     centre_ = centre;
     radius_ = radius;
-    found_.clear();
-    cloud.pointsWithin(centre, radius, found_);
+    index_.clear();
+    cloud.pointsWithin(centre, radius, index_);
     const PointCloud& points = cloud.points();
-    x_.resize(found_.size());
-    y_.resize(found_.size());
-    z_.resize(found_.size());
-    index_ = found_;
-    for (std::size_t j = 0; j < found_.size(); ++j) {
-        const Vec3& p = points[found_[j]];
+    x_.resize(index_.size());
+    y_.resize(index_.size());
+    z_.resize(index_.size());
+    for (std::size_t j = 0; j < index_.size(); ++j) {
+        const Vec3& p = points[index_[j]];
         x_[j] = p.x();
         y_[j] = p.y();
         z_[j] = p.z();

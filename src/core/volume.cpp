@@ -115,9 +115,10 @@ struct LeafNearest {
     std::array<std::uint32_t, 512> index;
     std::array<double, 512> squaredDistance;
     std::array<Vec3, 512> centre;  ///< the voxel's centre, as the transform gives it
-    /// The blend's k nearest where the voxel's cube found them (cube_neighbours.h):
+    /// Voxels within the plane blend (the others' distance is eq. (3)), and
+    /// of those the ones whose k nearest the cube found (cube_neighbours.h):
     /// slot[n] * k into the two lists; the tree searches for the others.
-    openvdb::util::NodeMask<3> blended;
+    openvdb::util::NodeMask<3> blends, blended;
     std::array<std::uint16_t, 512> slot;
     std::size_t k = 0;
     std::vector<std::uint32_t> neighbourIndex;
@@ -125,6 +126,7 @@ struct LeafNearest {
     /// Empty again, keeping the lists' memory (one per thread is reused).
     void clear() {
         found.setOff();
+        blends.setOff();
         blended.setOff();
         k = 0;
         neighbourIndex.clear();
@@ -146,7 +148,6 @@ constexpr double kGuessArea = 1.5;
 bool nearestInLeaf(const Coord& origin, const SurfaceDistance& distance, const openvdb::math::Transform& transform,
                    double voxel, double cap, LeafNearest& out) {
     const PlaneDistance& cloud = distance.plane();
-    const auto blendCount = [&](std::uint32_t i, double d2) { return distance.blendNeighbours(i, d2); };
     auto world = [&](const openvdb::Vec3d& index) {
         const openvdb::Vec3d w = transform.indexToWorld(index);
         return Vec3(w.x(), w.y(), w.z());
@@ -185,14 +186,17 @@ bool nearestInLeaf(const Coord& origin, const SurfaceDistance& distance, const o
                         out.index[n0 + k] = index[k];
                         out.squaredDistance[n0 + k] = squaredDistance[k];
                         out.found.setOn(n0 + k);
-                        const std::size_t q = blendCount(index[k], squaredDistance[k]);
+                        const std::size_t q = distance.blendNeighbours(index[k], squaredDistance[k]);
                         if (q == 0) continue;
+                        out.blends.setOn(n0 + k);
                         out.k = q;
                         const double h = cloud.spacing()[index[k]];
                         guess2[k] = squaredDistance[k] + kGuessArea * double(q + 1) / M_PI * h * h;
                         want |= 1u << k;
                     }
-                if (!want || out.k > detail::CubeNeighbours::kMaxK) continue;
+                static_assert(sizeof(PlaneDistance::Neighbours::index) / sizeof(std::uint32_t) ==
+                                  detail::CubeNeighbours::kMaxK, "room for the widest blend");
+                if (!want) continue;
                 if (!neighbours.gathered()) {
                     int k0 = 0;
                     while (!(want >> k0 & 1)) ++k0;
@@ -231,7 +235,11 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
         double d = reach;
         const int n = int(v.pos());
         if (nearest.found.isOn(n)) {
-            if (nearest.blended.isOn(n)) {
+            if (!nearest.blends.isOn(n)) {
+                // beyond the blend: eq. (3), what distanceFromNearest returns there
+                d = std::sqrt(nearest.squaredDistance[n]);
+                searched.count = 0;
+            } else if (nearest.blended.isOn(n)) {
                 const std::size_t at = std::size_t(nearest.slot[n]) * nearest.k;
                 d = sdf.surfaceDistance().plane().distanceFromNeighbours(
                     nearest.centre[n], nearest.index[n], nearest.squaredDistance[n], &nearest.neighbourIndex[at],

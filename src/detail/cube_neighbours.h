@@ -53,7 +53,6 @@ private:
     double radius_ = 0;
     std::vector<double> x_, y_, z_;  // the gathered points, in the tree's order
     std::vector<std::uint32_t> index_;
-    std::vector<std::uint32_t> found_;  // gather()'s scratch
 };
 
 }  // namespace cloudsdf::detail
