@@ -172,3 +172,43 @@ TEST(PlaneDistance, DistanceFromNearestIsTheDistance) {
         }
     }
 }
+
+TEST(BoxNearest, AReusedCubeAnswersAsAFreshOne) {
+    // The distance pass keeps one leaf and one cube per thread and assigns
+    // them leaf after leaf: nothing of the last leaf may survive, also when
+    // a leaf beyond the cap (empty) comes between two that are not.
+    const PointCloud sphere = test::randomSphere(20000, 0.005, 13);
+    const PlaneDistance cloud(sphere);
+    const double voxel = 2.0 / 256, cap = 0.16;
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> where(-1.3, 1.3);
+    detail::BoxNearest leaf, cube;
+    int empty = 0, full = 0;
+    for (int c = 0; c < 60; ++c) {
+        const Vec3 centre = c % 3 == 1 ? Vec3(0, 0, 1.6) : Vec3(where(rng), where(rng), where(rng));
+        leaf.assign(cloud, centre, 3.5 * voxel, cap);
+        const detail::BoxNearest freshLeaf(cloud, centre, 3.5 * voxel, cap);
+        ASSERT_EQ(leaf.size(), freshLeaf.size());
+        if (leaf.empty()) {
+            ++empty;
+            continue;
+        }
+        ++full;
+        for (int k = 0; k < 8; ++k) {
+            const Vec3 sub = centre + 2 * voxel * Vec3(k & 4 ? 1 : -1, k & 2 ? 1 : -1, k & 1 ? 1 : -1);
+            cube.assign(leaf, sub, 1.5 * voxel);
+            const detail::BoxNearest freshCube(freshLeaf, sub, 1.5 * voxel);
+            ASSERT_EQ(cube.size(), freshCube.size());
+            for (int q = 0; q < 64; ++q) {
+                const Vec3 x = sub + voxel * Vec3(q / 16 - 1.5, (q / 4) % 4 - 1.5, q % 4 - 1.5);
+                std::uint32_t i0 = 0, i1 = 0;
+                double e0 = -1, e1 = -1;
+                ASSERT_EQ(cube.nearest(x, i0, e0), freshCube.nearest(x, i1, e1));
+                EXPECT_EQ(i0, i1);
+                EXPECT_EQ(e0, e1);
+            }
+        }
+    }
+    EXPECT_GE(empty, 20);  // the far leaves came between the others
+    EXPECT_GT(full, 5);
+}

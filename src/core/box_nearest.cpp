@@ -23,24 +23,30 @@ double farthestCorner(const Vec3& centre, double half, const Vec3& p) {
 
 }  // namespace
 
-BoxNearest::BoxNearest(const PlaneDistance& cloud, const Vec3& centre, double half, double cap)
-    : centre_(centre), half_(half * (1 + kPad) + 1e-12), cap_(cap) {
+void BoxNearest::assign(const PlaneDistance& cloud, const Vec3& centre, double half, double cap) {
+    centre_ = centre;
+    half_ = half * (1 + kPad) + 1e-12;
+    cap_ = cap;
+    candidates_.clear();
     const PointCloud& points = cloud.points();
     std::uint32_t nearest = 0;
     const double d = cloud.pointDistance(centre, 0, &nearest);
     const double halfDiagonal = std::sqrt(3.0) * half_;
     if (d - halfDiagonal >= cap) return;  // |x - p| >= d - |x - centre| >= cap everywhere
     const double reach = std::min(farthestCorner(centre, half_, points[nearest]), cap);
-    std::vector<std::uint32_t> near;
-    cloud.pointsWithin(centre, (reach + halfDiagonal) * (1 + kPad) + 1e-12, near);
-    keep(near.size(), [&](std::size_t k) {
-        const Vec3& p = points[near[k]];
-        return Candidate{p.x(), p.y(), p.z(), near[k]};
+    near_.clear();
+    cloud.pointsWithin(centre, (reach + halfDiagonal) * (1 + kPad) + 1e-12, near_);
+    keep(near_.size(), [&](std::size_t k) {
+        const Vec3& p = points[near_[k]];
+        return Candidate{p.x(), p.y(), p.z(), near_[k]};
     }, points[nearest]);
 }
 
-BoxNearest::BoxNearest(const BoxNearest& parent, const Vec3& centre, double half)
-    : centre_(centre), half_(half * (1 + kPad) + 1e-12), cap_(parent.cap_) {
+void BoxNearest::assign(const BoxNearest& parent, const Vec3& centre, double half) {
+    centre_ = centre;
+    half_ = half * (1 + kPad) + 1e-12;
+    cap_ = parent.cap_;
+    candidates_.clear();
     // The parent's nearest candidate to the centre is a point of the cloud
     // near it: a good reference (any point of the cloud is a valid one).
     if (parent.candidates_.empty()) return;

@@ -27,6 +27,7 @@
 #include <cstdio>
 #include <fstream>
 #include <optional>
+#include <stdexcept>
 
 namespace cloudsdf {
 
@@ -98,6 +99,27 @@ struct PendingSign {
     BandNearest::Leaf nearest;                  ///< dist < recordNearest: the nearest point
 };
 
+/// The centres of one leaf's voxels, each coordinate as
+/// transform.indexToWorld gives it, bit for bit: buildVolume's transform
+/// scales and translates (checkedTransform), so a centre's x depends on its
+/// index's x alone and eight calls give all 512 (a call per voxel, through
+/// the map's virtual function, was 3% of a convert).
+struct LeafCentres {
+    double x[8], y[8], z[8];
+    LeafCentres(const openvdb::math::Transform& transform, const Coord& origin) {
+        for (int i = 0; i < 8; ++i) {
+            const openvdb::Vec3d w = transform.indexToWorld(origin + Coord(i));
+            x[i] = w.x();
+            y[i] = w.y();
+            z[i] = w.z();
+        }
+    }
+    /// voxel origin + (i, j, k)
+    Vec3 at(int i, int j, int k) const { return Vec3(x[i], y[j], z[k]); }
+    /// the voxel at a leaf offset, x * 64 + y * 8 + z
+    Vec3 atOffset(openvdb::Index n) const { return at(int(n >> 6), int((n >> 3) & 7), int(n & 7)); }
+};
+
 /// f as the voxel keeps it: the value where |f| < band (active), +-band
 /// beyond (inactive; the flood fill sets the sign of those beyond reach).
 bool bandValue(double f, double band, float& value) {
@@ -153,7 +175,11 @@ bool nearestInLeaf(const Coord& origin, const SurfaceDistance& distance, const o
         return Vec3(w.x(), w.y(), w.z());
     };
     const openvdb::Vec3d o = origin.asVec3d();
-    const detail::BoxNearest leaf(cloud, world(o + openvdb::Vec3d(3.5)), 3.5 * voxel, cap);
+    const LeafCentres centres(transform, origin);
+    // one leaf and one cube per thread, their lists' memory kept from leaf
+    // to leaf (nothing in here waits on TBB: a thread runs one leaf at a time)
+    thread_local detail::BoxNearest leaf, cube;
+    leaf.assign(cloud, world(o + openvdb::Vec3d(3.5)), 3.5 * voxel, cap);
     if (leaf.empty()) return false;
     // Two levels: a 4^3 cube's candidates are few enough to scan per voxel;
     // a third level of 2^3 cubes, or none (each voxel scanning the leaf's),
@@ -166,7 +192,7 @@ bool nearestInLeaf(const Coord& origin, const SurfaceDistance& distance, const o
     for (int c4 = 0; c4 < 8; ++c4) {
         const Coord a(c4 & 4 ? 4 : 0, c4 & 2 ? 4 : 0, c4 & 1 ? 4 : 0);
         const Vec3 cubeCentre = world(o + a.asVec3d() + openvdb::Vec3d(1.5));
-        const detail::BoxNearest cube(leaf, cubeCentre, 1.5 * voxel);
+        cube.assign(leaf, cubeCentre, 1.5 * voxel);
         if (cube.empty()) continue;
         neighbours.clear();
         static_assert(detail::BoxNearest::kRow == 4, "a row is the cube's side");
@@ -177,7 +203,7 @@ bool nearestInLeaf(const Coord& origin, const SurfaceDistance& distance, const o
                 Vec3 centre[4];
                 std::uint32_t index[4];
                 double squaredDistance[4];
-                for (int k = 0; k < 4; ++k) centre[k] = out.centre[n0 + k] = world((origin + a + Coord(i, j, k)).asVec3d());
+                for (int k = 0; k < 4; ++k) centre[k] = out.centre[n0 + k] = centres.at(a.x() + i, a.y() + j, a.z() + k);
                 const unsigned found = cube.nearestAlongZ(centre, index, squaredDistance);
                 unsigned want = 0;
                 double guess2[4] = {};
@@ -231,6 +257,13 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
                        nearest))
         return;
     PlaneDistance::Neighbours searched;
+    // the leaf's lists gathered here and copied once, at their size (grown
+    // voxel by voxel, they were a dozen allocations a leaf)
+    thread_local std::vector<float> hiddenValue;
+    thread_local std::vector<std::uint32_t> nearestIndex, neighbours;
+    hiddenValue.clear();
+    nearestIndex.clear();
+    neighbours.clear();
     for (auto v = leaf.beginValueAll(); v; ++v) {
         double d = reach;
         const int n = int(v.pos());
@@ -250,12 +283,11 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
             }
             if (d < shape.recordNearest) {
                 pending.nearest.recorded.setOn(n);
-                pending.nearest.nearest.push_back(nearest.index[n]);
+                nearestIndex.push_back(nearest.index[n]);
             }
             if (d < shape.recordNeighbours && searched.count == shape.neighbourCount) {
                 pending.nearest.searched.setOn(n);
-                pending.nearest.neighbours.insert(pending.nearest.neighbours.end(), searched.index,
-                                                  searched.index + searched.count);
+                neighbours.insert(neighbours.end(), searched.index, searched.index + searched.count);
             }
         }
         if (d >= reach) {  // |f| >= band whatever the sign
@@ -269,8 +301,11 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
         leaf.setActiveState(v.pos(), active);
         pending.needed.setOn(v.pos());
         if (bandValue(-d - shape.eps, shape.band, value)) pending.activeIfHidden.setOn(v.pos());
-        pending.hiddenValue.push_back(value);
+        hiddenValue.push_back(value);
     }
+    pending.hiddenValue.assign(hiddenValue.begin(), hiddenValue.end());
+    pending.nearest.nearest.assign(nearestIndex.begin(), nearestIndex.end());
+    pending.nearest.neighbours.assign(neighbours.begin(), neighbours.end());
     pending.unseen = pending.needed;
 }
 
@@ -317,12 +352,9 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
                 const FloatTree::LeafNodeType& leaf = leaves.leaf(open[i]);
                 PendingSign& p = pending[open[i]];
                 // the boxes of voxel centres below, padded for rounding
-                auto centre = [&](const Coord& ijk) {
-                    const openvdb::Vec3d w = transform.indexToWorld(ijk);
-                    return Vec3(w.x(), w.y(), w.z());
-                };
+                const LeafCentres centre(transform, leaf.origin());
                 const Vec3 pad = Vec3::Constant(1e-9);
-                const Vec3 lo = centre(leaf.origin()) - pad, hi = centre(leaf.origin() + Coord(7)) + pad;
+                const Vec3 lo = centre.at(0, 0, 0) - pad, hi = centre.at(7, 7, 7) + pad;
                 for (std::size_t h = 0; h < hulls.size(); ++h) {
                     const auto& hull = hulls[h];
                     if (p.unseen.isOff()) break;
@@ -336,11 +368,12 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
                         const unsigned q = ((n >> 6) & 4) | ((n >> 4) & 2) | ((n >> 2) & 1);
                         if (!(asked >> q & 1)) {
                             asked |= 1u << q;
-                            const Coord first = leaf.origin() + Coord(q & 4 ? 4 : 0, q & 2 ? 4 : 0, q & 1 ? 4 : 0);
-                            if (hull->hidesBox(centre(first) - pad, centre(first + Coord(3)) + pad)) hidden |= 1u << q;
+                            const int i = q & 4 ? 4 : 0, j = q & 2 ? 4 : 0, k = q & 1 ? 4 : 0;
+                            if (hull->hidesBox(centre.at(i, j, k) - pad, centre.at(i + 3, j + 3, k + 3) + pad))
+                                hidden |= 1u << q;
                         }
                         if (hidden >> q & 1) continue;
-                        if (hull->sees(centre(leaf.offsetToGlobalCoord(n)), facetHint[h])) p.unseen.setOff(n);
+                        if (hull->sees(centre.atOffset(n), facetHint[h])) p.unseen.setOff(n);
                     }
                 }
             }
@@ -428,6 +461,9 @@ SdfVolume buildVolume(const CloudSdf& sdf, const VolumeSettings& settings,
 
     auto transform = openvdb::math::Transform::createLinearTransform(shape.voxel);
     transform->postTranslate(openvdb::Vec3d(0.5 * shape.voxel));  // centres at (i + 0.5) * voxel
+    // LeafCentres takes each coordinate from its own index: no rotation
+    if (transform->mapType() != openvdb::math::UniformScaleTranslateMap::mapType())
+        throw std::logic_error("buildVolume: the grid's map is not a scale and translation");
     FloatGrid::Ptr grid = FloatGrid::create(float(shape.band));
     grid->setTransform(transform);
     grid->setGridClass(openvdb::GRID_LEVEL_SET);

@@ -42,9 +42,20 @@ class BoxNearest {
 public:
     /// The cube of half side `half` round `centre`, its candidates from the
     /// whole cloud (one nearest search and one radius search in its tree).
-    BoxNearest(const PlaneDistance& cloud, const Vec3& centre, double half, double cap);
+    BoxNearest(const PlaneDistance& cloud, const Vec3& centre, double half, double cap) {
+        assign(cloud, centre, half, cap);
+    }
     /// A cube inside `parent`'s (with the same cap), its candidates drawn from the parent's.
-    BoxNearest(const BoxNearest& parent, const Vec3& centre, double half);
+    BoxNearest(const BoxNearest& parent, const Vec3& centre, double half) { assign(parent, centre, half); }
+    /// An empty cube, to assign() later.
+    BoxNearest() = default;
+
+    /// The same as constructing anew, keeping the lists' memory: a caller
+    /// that visits cube after cube reuses one (the distance pass visits
+    /// 12,000 leaves and eight cubes each on spot, and the heap's lock was
+    /// a tenth of its time).
+    void assign(const PlaneDistance& cloud, const Vec3& centre, double half, double cap);
+    void assign(const BoxNearest& parent, const Vec3& centre, double half);
 
     /// x's nearest point (x inside the cube): its index and squared
     /// distance. False where every point lies at least `cap` from x.
@@ -75,6 +86,7 @@ private:
     Vec3 centre_;
     double half_ = 0, cap_ = 0;
     std::vector<Candidate> candidates_;  // in the order they were found
+    std::vector<std::uint32_t> near_;    // the radius search's answer (scratch)
 };
 
 }  // namespace cloudsdf::detail
