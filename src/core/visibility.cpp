@@ -391,33 +391,46 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
     u0_ = uMin;
     v0_ = vMin;
     cellInv_ = gridN_ / extent;
-    auto cellRange = [&](const Triangle2& t, int& i0, int& i1, int& j0, int& j1) {
-        const double tu0 = std::min({t.u[0], t.u[1], t.u[2]}), tu1 = std::max({t.u[0], t.u[1], t.u[2]});
+    // The cells a far facet's projection meets, row by row: the triangle's
+    // u-extent within the row's strip of v. A triangle covers about half of
+    // its bounding box, and a cell's list is what sees() scans and what its
+    // inner radius is the least over. Widened by the edge slack (and the
+    // rounding of the extent's ends) so that a query the inclusive test
+    // accepts is always in a cell that lists the triangle.
+    const double pad = 1e-9 * extent, cell = 1.0 / cellInv_;
+    auto forEachCell = [&](const Triangle2& t, auto&& visit) {
         const double tv0 = std::min({t.v[0], t.v[1], t.v[2]}), tv1 = std::max({t.v[0], t.v[1], t.v[2]});
-        // Widen by the edge slack so a query the inclusive test accepts is
-        // always in a cell that lists the triangle.
-        const double pad = 1e-9 * extent;
-        i0 = std::clamp(int((tu0 - pad - u0_) * cellInv_), 0, gridN_ - 1);
-        i1 = std::clamp(int((tu1 + pad - u0_) * cellInv_), 0, gridN_ - 1);
-        j0 = std::clamp(int((tv0 - pad - v0_) * cellInv_), 0, gridN_ - 1);
-        j1 = std::clamp(int((tv1 + pad - v0_) * cellInv_), 0, gridN_ - 1);
+        const int j0 = std::clamp(int((tv0 - pad - v0_) * cellInv_), 0, gridN_ - 1);
+        const int j1 = std::clamp(int((tv1 + pad - v0_) * cellInv_), 0, gridN_ - 1);
+        for (int j = j0; j <= j1; ++j) {
+            const double va = v0_ + j * cell - pad, vb = v0_ + (j + 1) * cell + pad;
+            double lo = 1e300, hi = -1e300;
+            for (int k = 0; k < 3; ++k) {
+                if (t.v[k] >= va && t.v[k] <= vb) {
+                    lo = std::min(lo, t.u[k]);
+                    hi = std::max(hi, t.u[k]);
+                }
+                const int k1 = (k + 1) % 3;
+                for (const double line : {va, vb})
+                    if ((t.v[k] - line) * (t.v[k1] - line) < 0) {
+                        const double u = t.u[k] + (line - t.v[k]) / (t.v[k1] - t.v[k]) * (t.u[k1] - t.u[k]);
+                        lo = std::min(lo, u);
+                        hi = std::max(hi, u);
+                    }
+            }
+            if (!(lo <= hi)) continue;  // the strip misses the triangle (its v-range lies within the pad)
+            const int i0 = std::clamp(int((lo - pad - u0_) * cellInv_), 0, gridN_ - 1);
+            const int i1 = std::clamp(int((hi + pad - u0_) * cellInv_), 0, gridN_ - 1);
+            for (int i = i0; i <= i1; ++i) visit(std::size_t(j) * gridN_ + i);
+        }
     };
     cellStart_.assign(std::size_t(gridN_) * gridN_ + 1, 0);
-    for (const Triangle2& t : tris) {
-        int i0, i1, j0, j1;
-        cellRange(t, i0, i1, j0, j1);
-        for (int j = j0; j <= j1; ++j)
-            for (int i = i0; i <= i1; ++i) ++cellStart_[std::size_t(j) * gridN_ + i + 1];
-    }
+    for (const Triangle2& t : tris) forEachCell(t, [&](std::size_t c) { ++cellStart_[c + 1]; });
     for (std::size_t c = 1; c < cellStart_.size(); ++c) cellStart_[c] += cellStart_[c - 1];
     cellFacets_.resize(cellStart_.back());
     std::vector<std::uint32_t> fill(cellStart_.begin(), cellStart_.end() - 1);
-    for (std::size_t f = 0; f < tris.size(); ++f) {
-        int i0, i1, j0, j1;
-        cellRange(tris[f], i0, i1, j0, j1);
-        for (int j = j0; j <= j1; ++j)
-            for (int i = i0; i <= i1; ++i) cellFacets_[fill[std::size_t(j) * gridN_ + i]++] = std::uint32_t(f);
-    }
+    for (std::size_t f = 0; f < tris.size(); ++f)
+        forEachCell(tris[f], [&](std::size_t c) { cellFacets_[fill[c]++] = std::uint32_t(f); });
     buildInnerRadii(farVertices, extent);
 }
 
@@ -558,7 +571,9 @@ bool ViewHull::hidesBox(const Vec3& lo, const Vec3& hi) const {
     if (flat_ || gridN_ == 0) return false;
     // The gnomonic projection maps the box (convex) into the convex hull of
     // its projected corners, so their bounding rectangle holds every query's
-    // cell; one cell of margin covers rounding in sees()'s own projection.
+    // cell; a margin far above rounding covers sees()'s own projection (a
+    // whole cell of margin asked twice the cells of a leaf's box, and each
+    // can spoil the certificate).
     double uLo = 1e300, uHi = -1e300, vLo = 1e300, vHi = -1e300;
     for (int k = 0; k < 8; ++k) {
         const Vec3 q = Vec3(k & 1 ? hi.x() : lo.x(), k & 2 ? hi.y() : lo.y(), k & 4 ? hi.z() : lo.z()) - view_;
@@ -568,8 +583,9 @@ bool ViewHull::hidesBox(const Vec3& lo, const Vec3& hi) const {
         uLo = std::min(uLo, u); uHi = std::max(uHi, u);
         vLo = std::min(vLo, v); vHi = std::max(vHi, v);
     }
-    const double i0 = std::floor((uLo - u0_) * cellInv_) - 1, i1 = std::floor((uHi - u0_) * cellInv_) + 1;
-    const double j0 = std::floor((vLo - v0_) * cellInv_) - 1, j1 = std::floor((vHi - v0_) * cellInv_) + 1;
+    const double pad = 1e-9 * gridN_ / cellInv_;  // relative to the grid's extent
+    const double i0 = std::floor((uLo - pad - u0_) * cellInv_), i1 = std::floor((uHi + pad - u0_) * cellInv_);
+    const double j0 = std::floor((vLo - pad - v0_) * cellInv_), j1 = std::floor((vHi + pad - v0_) * cellInv_);
     if (i0 < 0 || j0 < 0 || i1 >= gridN_ || j1 >= gridN_) return false;
     // the flipped radius 2R - |x - C| is largest at the box's point nearest C
     const Vec3 nearest = view_.cwiseMax(lo).cwiseMin(hi);
