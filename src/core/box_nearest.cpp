@@ -71,20 +71,26 @@ void BoxNearest::keep(std::size_t count, const At& at, const Vec3& reference) {
     const double reach2 = reach * reach;
     const Vec3 p = reference - centre_;
     const double p2 = p.squaredNorm();
-    candidates_.reserve(count / 4 + 8);
+    // every candidate written, the count advanced by the tests' verdict:
+    // no branch on it (about one in five is kept, in runs the branch
+    // predictor misses)
+    const std::size_t first = candidates_.size();
+    candidates_.resize(first + count);
+    Candidate* out = candidates_.data() + first;
+    std::size_t kept = 0;
     for (std::size_t k = 0; k < count; ++k) {
         const Candidate c = at(k);
         const Vec3 q(c.x - centre_.x(), c.y - centre_.y(), c.z - centre_.z());
-        const Vec3 out = (q.cwiseAbs() - Vec3::Constant(half_)).cwiseMax(0.0);
-        if (out.squaredNorm() > reach2) continue;
+        const Vec3 beyond = (q.cwiseAbs() - Vec3::Constant(half_)).cwiseMax(0.0);
         // ...and on its side of the bisector with the reference somewhere in
         // the cube: min over x = centre + t, |t_i| <= half, of
         // |x - q|^2 - |x - p|^2 = |q|^2 - |p|^2 - 2 t.(q - p) is at t = half sign(q - p).
         const double q2 = q.squaredNorm();
         const double least = q2 - p2 - 2.0 * half_ * (q - p).lpNorm<1>();
-        if (least > 1e-9 * (q2 + p2) + 1e-18) continue;
-        candidates_.push_back(c);
+        out[kept] = c;
+        kept += (beyond.squaredNorm() <= reach2) & (least <= 1e-9 * (q2 + p2) + 1e-18);
     }
+    candidates_.resize(first + kept);
 }
 
 bool BoxNearest::nearest(const Vec3& x, std::uint32_t& index, double& squaredDistance) const {

@@ -73,6 +73,8 @@ public:
 
 private:
     struct Candidate {
+        Candidate() {}  // left unset: keep() sizes the list before it writes it
+        Candidate(double x_, double y_, double z_, std::uint32_t i) : x(x_), y(y_), z(z_), index(i) {}
         double x, y, z;
         std::uint32_t index;
     };
