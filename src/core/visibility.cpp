@@ -398,7 +398,19 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
     // rounding of the extent's ends) so that a query the inclusive test
     // accepts is always in a cell that lists the triangle.
     const double pad = 1e-9 * extent, cell = 1.0 / cellInv_;
-    auto forEachCell = [&](const Triangle2& t, auto&& visit) {
+    struct Span { int row, i0, i1; };  // cells i0 .. i1 of a row
+    std::vector<Span> spans;
+    spans.reserve(4 * tris.size());
+    std::vector<std::uint32_t> spanStart(tris.size() + 1, 0);
+    cellStart_.assign(std::size_t(gridN_) * gridN_ + 1, 0);
+    for (std::size_t f = 0; f < tris.size(); ++f) {
+        const Triangle2& t = tris[f];
+        double slope[3];  // du / dv along each edge (used only where it crosses a row's line)
+        for (int k = 0; k < 3; ++k) {
+            const int k1 = (k + 1) % 3;
+            const double dv = t.v[k1] - t.v[k];
+            slope[k] = dv != 0 ? (t.u[k1] - t.u[k]) / dv : 0.0;
+        }
         const double tv0 = std::min({t.v[0], t.v[1], t.v[2]}), tv1 = std::max({t.v[0], t.v[1], t.v[2]});
         const int j0 = std::clamp(int((tv0 - pad - v0_) * cellInv_), 0, gridN_ - 1);
         const int j1 = std::clamp(int((tv1 + pad - v0_) * cellInv_), 0, gridN_ - 1);
@@ -413,24 +425,26 @@ ViewHull::ViewHull(const PointCloud& points, const Vec3& view, double radius,
                 const int k1 = (k + 1) % 3;
                 for (const double line : {va, vb})
                     if ((t.v[k] - line) * (t.v[k1] - line) < 0) {
-                        const double u = t.u[k] + (line - t.v[k]) / (t.v[k1] - t.v[k]) * (t.u[k1] - t.u[k]);
+                        const double u = t.u[k] + (line - t.v[k]) * slope[k];
                         lo = std::min(lo, u);
                         hi = std::max(hi, u);
                     }
             }
             if (!(lo <= hi)) continue;  // the strip misses the triangle (its v-range lies within the pad)
-            const int i0 = std::clamp(int((lo - pad - u0_) * cellInv_), 0, gridN_ - 1);
-            const int i1 = std::clamp(int((hi + pad - u0_) * cellInv_), 0, gridN_ - 1);
-            for (int i = i0; i <= i1; ++i) visit(std::size_t(j) * gridN_ + i);
+            const Span span{j, std::clamp(int((lo - pad - u0_) * cellInv_), 0, gridN_ - 1),
+                            std::clamp(int((hi + pad - u0_) * cellInv_), 0, gridN_ - 1)};
+            for (int i = span.i0; i <= span.i1; ++i) ++cellStart_[std::size_t(j) * gridN_ + i + 1];
+            spans.push_back(span);
         }
-    };
-    cellStart_.assign(std::size_t(gridN_) * gridN_ + 1, 0);
-    for (const Triangle2& t : tris) forEachCell(t, [&](std::size_t c) { ++cellStart_[c + 1]; });
+        spanStart[f + 1] = std::uint32_t(spans.size());
+    }
     for (std::size_t c = 1; c < cellStart_.size(); ++c) cellStart_[c] += cellStart_[c - 1];
     cellFacets_.resize(cellStart_.back());
     std::vector<std::uint32_t> fill(cellStart_.begin(), cellStart_.end() - 1);
     for (std::size_t f = 0; f < tris.size(); ++f)
-        forEachCell(tris[f], [&](std::size_t c) { cellFacets_[fill[c]++] = std::uint32_t(f); });
+        for (std::uint32_t k = spanStart[f]; k < spanStart[f + 1]; ++k)
+            for (int i = spans[k].i0; i <= spans[k].i1; ++i)
+                cellFacets_[fill[std::size_t(spans[k].row) * gridN_ + i]++] = std::uint32_t(f);
     buildInnerRadii(farVertices, extent);
 }
 
