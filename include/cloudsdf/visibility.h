@@ -107,6 +107,8 @@ private:
              const std::vector<int>* likelyVertices, HullAlgorithm algorithm,
              const std::vector<int>* spatialOrder, double cellsPerFacet);
     Vec3 flip(const Vec3& x) const;                   // relative to C
+    // sees(x) with `facetHint` as in sees(x, facetHint) (null: none)
+    bool seesQuery(const Vec3& x, std::uint32_t* facetHint) const;
     // sees() of y = flip(x); `facetHint` as in sees(x, facetHint) (null: none)
     bool seesFlipped(const Vec3& y, std::uint32_t* facetHint) const;
     // seesFlipped(y) for y in front of C (y.e0 > 0) whose gnomonic

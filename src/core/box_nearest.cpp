@@ -74,9 +74,8 @@ void BoxNearest::keep(std::size_t count, const At& at, const Vec3& reference) {
     // every candidate written, the count advanced by the tests' verdict:
     // no branch on it (about one in five is kept, in runs the branch
     // predictor misses)
-    const std::size_t first = candidates_.size();
-    candidates_.resize(first + count);
-    Candidate* out = candidates_.data() + first;
+    candidates_.resize(count);  // empty before: assign() cleared it
+    Candidate* out = candidates_.data();
     std::size_t kept = 0;
     for (std::size_t k = 0; k < count; ++k) {
         const Candidate c = at(k);
@@ -90,7 +89,7 @@ void BoxNearest::keep(std::size_t count, const At& at, const Vec3& reference) {
         out[kept] = c;
         kept += (beyond.squaredNorm() <= reach2) & (least <= 1e-9 * (q2 + p2) + 1e-18);
     }
-    candidates_.resize(first + kept);
+    candidates_.resize(kept);
 }
 
 bool BoxNearest::nearest(const Vec3& x, std::uint32_t& index, double& squaredDistance) const {

@@ -533,23 +533,22 @@ void ViewHull::buildInnerRadii(std::vector<std::pair<double, double>>& p, double
     }
 }
 
-bool ViewHull::sees(const Vec3& x) const {
-    if (flat_ || gridN_ == 0) return true;
-    return seesFlipped(flip(x), nullptr);
-}
+bool ViewHull::sees(const Vec3& x) const { return seesQuery(x, nullptr); }
 
-bool ViewHull::sees(const Vec3& x, std::uint32_t& facetHint) const {
+bool ViewHull::sees(const Vec3& x, std::uint32_t& facetHint) const { return seesQuery(x, &facetHint); }
+
+bool ViewHull::seesQuery(const Vec3& x, std::uint32_t* facetHint) const {
     if (flat_ || gridN_ == 0) return true;
     // The flip scales q = x - C by a positive factor, so y's gnomonic
     // coordinates are q's: computed from q they need not wait for the
-    // square root and the division of the flip.
+    // square root and the division of the flip (spot's convert: 8%).
     const Vec3 q = x - view_;
     const double a = q.dot(e0_);
     if (!(a > 0)) return true;  // behind C: outside the hull's cone
     const double inv = 1.0 / a;
     const double u = q.dot(e1_) * inv, v = q.dot(e2_) * inv;
     const Vec3 y = q * (2.0 * radius_ / q.norm() - 1.0);
-    return seesProjected(y, u, v, &facetHint);
+    return seesProjected(y, u, v, facetHint);
 }
 
 bool ViewHull::seesFlipped(const Vec3& y, std::uint32_t* facetHint) const {

@@ -101,7 +101,7 @@ struct PendingSign {
 
 /// The centres of one leaf's voxels, each coordinate as
 /// transform.indexToWorld gives it, bit for bit: buildVolume's transform
-/// scales and translates (checkedTransform), so a centre's x depends on its
+/// scales and translates (it checks so), so a centre's x depends on its
 /// index's x alone and eight calls give all 512 (a call per voxel, through
 /// the map's virtual function, was 3% of a convert).
 struct LeafCentres {

@@ -55,6 +55,7 @@ public:
     /// 12,000 leaves and eight cubes each on spot, and the heap's lock was
     /// a tenth of its time).
     void assign(const PlaneDistance& cloud, const Vec3& centre, double half, double cap);
+    /// `parent` another cube than this one (its list is read while this one's is written).
     void assign(const BoxNearest& parent, const Vec3& centre, double half);
 
     /// x's nearest point (x inside the cube): its index and squared
