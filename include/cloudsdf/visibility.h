@@ -107,6 +107,8 @@ private:
              const std::vector<int>* likelyVertices, HullAlgorithm algorithm,
              const std::vector<int>* spatialOrder, double cellsPerFacet);
     Vec3 flip(const Vec3& x) const;                   // relative to C
+    // flip() of the point C + q, from q (q != 0)
+    Vec3 flipOffset(const Vec3& q) const { return q * (2.0 * radius_ / q.norm() - 1.0); }
     // sees(x) with `facetHint` as in sees(x, facetHint) (null: none)
     bool seesQuery(const Vec3& x, std::uint32_t* facetHint) const;
     // sees() of y = flip(x); `facetHint` as in sees(x, facetHint) (null: none)

@@ -195,11 +195,7 @@ QhullResult liftedHull(std::vector<double>& pts, const Vec3& e0, const Vec3& e1,
 // ---------------------------------------------------------------------------
 // ViewHull
 
-Vec3 ViewHull::flip(const Vec3& x) const {
-    const Vec3 q = x - view_;
-    const double r = q.norm();
-    return q * (2.0 * radius_ / r - 1.0);
-}
+Vec3 ViewHull::flip(const Vec3& x) const { return flipOffset(x - view_); }
 
 bool ViewHull::insidePlane(const Plane& p, const Vec3& y) const {
     return p.n[0] * y[0] + p.n[1] * y[1] + p.n[2] * y[2] + p.d < -kPlaneTolerance * radius_;
@@ -547,8 +543,7 @@ bool ViewHull::seesQuery(const Vec3& x, std::uint32_t* facetHint) const {
     if (!(a > 0)) return true;  // behind C: outside the hull's cone
     const double inv = 1.0 / a;
     const double u = q.dot(e1_) * inv, v = q.dot(e2_) * inv;
-    const Vec3 y = q * (2.0 * radius_ / q.norm() - 1.0);
-    return seesProjected(y, u, v, facetHint);
+    return seesProjected(flipOffset(q), u, v, facetHint);
 }
 
 bool ViewHull::seesFlipped(const Vec3& y, std::uint32_t* facetHint) const {

@@ -136,7 +136,6 @@ struct LeafNearest {
     openvdb::util::NodeMask<3> found;
     std::array<std::uint32_t, 512> index;
     std::array<double, 512> squaredDistance;
-    std::array<Vec3, 512> centre;  ///< the voxel's centre, as the transform gives it
     /// Voxels within the plane blend (the others' distance is eq. (3)), and
     /// of those the ones whose k nearest the cube found (cube_neighbours.h):
     /// slot[n] * k into the two lists; the tree searches for the others.
@@ -166,16 +165,16 @@ constexpr double kGatherShare = 0.8;
 // sheet of spacing h, 1.5 times the area that holds the k + 1 nearest.
 constexpr double kGuessArea = 1.5;
 
-/// False: no voxel of the leaf has a point within `cap`.
-bool nearestInLeaf(const Coord& origin, const SurfaceDistance& distance, const openvdb::math::Transform& transform,
-                   double voxel, double cap, LeafNearest& out) {
+/// False: no voxel of the leaf has a point within `cap`. `centres`: the
+/// voxel centres of the leaf at `origin`.
+bool nearestInLeaf(const Coord& origin, const LeafCentres& centres, const SurfaceDistance& distance,
+                   const openvdb::math::Transform& transform, double voxel, double cap, LeafNearest& out) {
     const PlaneDistance& cloud = distance.plane();
     auto world = [&](const openvdb::Vec3d& index) {
         const openvdb::Vec3d w = transform.indexToWorld(index);
         return Vec3(w.x(), w.y(), w.z());
     };
     const openvdb::Vec3d o = origin.asVec3d();
-    const LeafCentres centres(transform, origin);
     // one leaf and one cube per thread, their lists' memory kept from leaf
     // to leaf (nothing in here waits on TBB: a thread runs one leaf at a time)
     thread_local detail::BoxNearest leaf, cube;
@@ -203,7 +202,7 @@ bool nearestInLeaf(const Coord& origin, const SurfaceDistance& distance, const o
                 Vec3 centre[4];
                 std::uint32_t index[4];
                 double squaredDistance[4];
-                for (int k = 0; k < 4; ++k) centre[k] = out.centre[n0 + k] = centres.at(a.x() + i, a.y() + j, a.z() + k);
+                for (int k = 0; k < 4; ++k) centre[k] = centres.at(a.x() + i, a.y() + j, a.z() + k);
                 const unsigned found = cube.nearestAlongZ(centre, index, squaredDistance);
                 unsigned want = 0;
                 double guess2[4] = {};
@@ -251,10 +250,11 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
     const float fBand = float(shape.band);
     // A voxel whose nearest point lies beyond reach + slack has dist >=
     // reach (CloudSdf::distanceSlack): |f| >= band whatever the sign.
-    thread_local LeafNearest nearest;  // 30 KB and two lists: not allocated per leaf
+    thread_local LeafNearest nearest;  // 7 KB and two lists: not allocated per leaf
     nearest.clear();
-    if (!nearestInLeaf(leaf.origin(), sdf.surfaceDistance(), transform, shape.voxel, reach + sdf.distanceSlack(),
-                       nearest))
+    const LeafCentres centres(transform, leaf.origin());
+    if (!nearestInLeaf(leaf.origin(), centres, sdf.surfaceDistance(), transform, shape.voxel,
+                       reach + sdf.distanceSlack(), nearest))
         return;
     PlaneDistance::Neighbours searched;
     // the leaf's lists gathered here and copied once, at their size (grown
@@ -275,10 +275,10 @@ void distanceLeaf(FloatTree::LeafNodeType& leaf, const CloudSdf& sdf, const open
             } else if (nearest.blended.isOn(n)) {
                 const std::size_t at = std::size_t(nearest.slot[n]) * nearest.k;
                 d = sdf.surfaceDistance().plane().distanceFromNeighbours(
-                    nearest.centre[n], nearest.index[n], nearest.squaredDistance[n], &nearest.neighbourIndex[at],
-                    &nearest.neighbourSquaredDistance[at], nearest.k, &searched);
+                    centres.atOffset(v.pos()), nearest.index[n], nearest.squaredDistance[n],
+                    &nearest.neighbourIndex[at], &nearest.neighbourSquaredDistance[at], nearest.k, &searched);
             } else {
-                d = sdf.surfaceDistance().distanceFromNearest(nearest.centre[n], nearest.index[n],
+                d = sdf.surfaceDistance().distanceFromNearest(centres.atOffset(v.pos()), nearest.index[n],
                                                               nearest.squaredDistance[n], &searched);
             }
             if (d < shape.recordNearest) {
