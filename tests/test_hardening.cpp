@@ -550,6 +550,30 @@ TEST(HostileVdb, AnOldPointGridWithACorruptPageIsRefusedBeforeOpenVdbLeaksIt) {
     }
 }
 
+TEST(HostileVdb, AnOldPointGridWithABackgroundOtherThanZeroIsRefused) {
+    // Found by fuzz_vdb on the legacy file: OpenVDB makes each point leaf
+    // with the tree's background as its value and asserts that it is 0
+    // (PointDataLeafNode's PartialCreate constructor); a Release build reads
+    // on. The walk refuses it first.
+    openvdb::initialize();
+    ScratchDir dir;
+    SdfVolume v = smallSphere();
+    v.cloudPoints = {Vec3(0.1, 0.2, 0.3), Vec3(-0.4, 0.5, 0.6), Vec3(0.7, -0.8, 0.9)};
+    writeVolume(dir.file("old.vdb"), v, PointStorage::PointDataGrids);
+    ASSERT_EQ(readVolume(dir.file("old.vdb"), true).cloudPoints.size(), 3u);
+    std::string bad = bytesOf(dir.file("old.vdb"));
+    // after the transform (a UniformScaleMap here: its five Vec3d) and the tree's buffer count
+    const std::string map = le32(15) + "UniformScaleMap";
+    const size_t at = bad.find(map, bad.find(le32(6) + "points"));
+    ASSERT_NE(at, std::string::npos);
+    const size_t background = at + map.size() + 120 + 4;
+    ASSERT_EQ(bad.substr(background, 4), le32(0));
+    bad.replace(background, 4, le32(7));
+    writeText(dir.file("bad.vdb"), bad);
+    vdbError(dir.file("bad.vdb"), {"grid 'points'", "background of 7"});
+    EXPECT_NO_THROW(readVolume(dir.file("bad.vdb"), false));  // the sdf alone
+}
+
 TEST(HostileVdb, MetadataThatWouldGiveNaNOrUnboundedWorkIsRefused) {
     ScratchDir dir;
     {

@@ -281,7 +281,20 @@ struct TreeWalk {
     void topology(uint64_t blockPos) {
         c.end = blockPos;
         if (c.get<int32_t>("tree buffer count") != 1) fail("tree buffer count is not 1");
-        c.need(type.valueSize, "background"), c.pos += type.valueSize;
+        if (type.points) {
+            // A point grid's leaves are made with the background as their
+            // value (PointDataLeafNode's PartialCreate constructor), which
+            // must be 0: any other value asserts in OpenVDB's header, and in
+            // a Release build would stand for point offsets.
+            // createPointDataGrid writes 0.
+            const uint64_t at = c.pos;
+            if (const uint32_t background = c.get<uint32_t>("background")) {
+                c.pos = at;
+                fail("a point grid with a background of " + std::to_string(background) + " (it is 0)");
+            }
+        } else {
+            c.need(type.valueSize, "background"), c.pos += type.valueSize;
+        }
         const uint32_t tiles = c.get<uint32_t>("root tile count");
         const uint32_t children = c.get<uint32_t>("root child count");
         if (tiles > (c.end - c.pos) / (13 + type.valueSize)) fail("root tile count " + std::to_string(tiles));
