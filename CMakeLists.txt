@@ -47,6 +47,8 @@ find_package(nlohmann_json REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 find_package(PNG REQUIRED)
+# xxHash (libxxhash-dev), header only: the volumes' content-derived UUID
+find_path(XXHASH_INCLUDE_DIR xxhash.h REQUIRED)
 # Debian's VTK (pulled in by PCL's io module) names MPI::MPI_C in its targets.
 find_package(MPI QUIET COMPONENTS C)
 find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree filters io)
@@ -91,6 +93,7 @@ file(GLOB CLOUDSDF_CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp)
 cloudsdf_layer(cloudsdf_core ${CLOUDSDF_CORE_SOURCES})
 target_link_libraries(cloudsdf_core PRIVATE Qhull::qhull_r OpenMeshCore nlohmann_json::nlohmann_json
                       PkgConfig::LIBZIP PNG::PNG)
+target_include_directories(cloudsdf_core SYSTEM PRIVATE ${XXHASH_INCLUDE_DIR})
 
 file(GLOB CLOUDSDF_STUDIES_SOURCES CONFIGURE_DEPENDS src/studies/*.cpp)
 cloudsdf_layer(cloudsdf_studies ${CLOUDSDF_STUDIES_SOURCES})

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <regex>
 #include <tuple>
 
 using namespace cloudsdf;
@@ -214,7 +215,19 @@ TEST(Volume, FileRoundTripKeepsValuesAndMetadata) {
     (void)a;
     // Same volume, same bytes (the header's UUID is derived from the contents).
     writeVolume(dir.file("t.vdb"), v);
-    EXPECT_EQ(readText(dir.file("s.vdb")), readText(dir.file("t.vdb")));
+    const std::string bytes = readText(dir.file("s.vdb"));
+    EXPECT_EQ(bytes, readText(dir.file("t.vdb")));
+    // ... and a volume one value apart another UUID, well formed
+    SdfVolume w = v;
+    w.grid = v.grid->deepCopy();
+    w.grid->tree().setValueOnly(v.grid->cbeginValueOn().getCoord(), *v.grid->cbeginValueOn() + 1e-3f);
+    writeVolume(dir.file("u.vdb"), w);
+    const std::string other = readText(dir.file("u.vdb"));
+    ASSERT_EQ(other.size(), bytes.size());
+    const std::string uuid = bytes.substr(21, 36), otherUuid = other.substr(21, 36);
+    EXPECT_NE(uuid, otherUuid);
+    for (const std::string& u : {uuid, otherUuid})
+        EXPECT_TRUE(std::regex_match(u, std::regex("[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}"))) << u;
 }
 
 TEST(Volume, PythonOpenVdbReadsTheFile) {

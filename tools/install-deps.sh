@@ -4,7 +4,7 @@ set -euo pipefail
 packages=(build-essential cmake ninja-build pkg-config
           libopenvdb-dev libtbb-dev libeigen3-dev libqhull-dev libopenmesh-dev libpcl-dev
           libcli11-dev libzip-dev zlib1g-dev libpng-dev nlohmann-json3-dev libnanoflann-dev
-          libgtest-dev libblosc-dev
+          libgtest-dev libblosc-dev libxxhash-dev
           clang-14 libfuzzer-14-dev libclang-rt-14-dev
           python3 python3-numpy python3-openvdb python3-open3d
           python3-dev pybind11-dev python3-pybind11 python3-pytest dpkg-dev)

@@ -21,6 +21,14 @@
 #include <tbb/task_group.h>
 #include <tbb/task_arena.h>
 
+#define XXH_INLINE_ALL  // header only: no library to link or ship
+#include <xxhash.h>
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -28,6 +36,7 @@
 #include <fstream>
 #include <optional>
 #include <stdexcept>
+#include <string_view>
 
 namespace cloudsdf {
 
@@ -743,37 +752,42 @@ namespace {
 // OpenVDB stamps each file with a random UUID (bytes 21..56 of the header:
 // magic, format version, library version, offsets flag, then the UUID). We
 // replace it by one derived from the rest of the file, so identical volumes
-// give identical bytes.
+// give identical bytes: XXH3's 128 bits of every byte but the UUID's, read
+// through a mapping of the file OpenVDB has just written (a byte-wise FNV
+// over a copy took 27 ms of spot's 15 MB volume; this takes 2,
+// docs/performance.md).
 void makeUuidDeterministic(const std::string& path) {
-    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
-    // one read into a buffer of the file's size (a stringstream copied the
-    // bytes twice: a third of this pass on a 12 MB volume)
-    f.seekg(0, std::ios::end);
-    const std::streamoff size = f.tellg();
-    if (!f || size < 0) return;
-    std::string bytes(std::size_t(size), '\0');
-    f.seekg(0);
-    f.read(bytes.data(), size);
-    if (!f) return;
+    const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
+    if (fd < 0) return;
+    struct stat st {};
     constexpr std::size_t at = 21, len = 36;
-    if (bytes.size() < at + len) return;
-    const std::string uuid = bytes.substr(at, len);
-    if (uuid[8] != '-' || uuid[13] != '-' || uuid[18] != '-' || uuid[23] != '-') return;
-    std::uint64_t h1 = 1469598103934665603ull, h2 = 7809847782465536322ull;
-    auto hash = [&](std::size_t begin, std::size_t end) {
-        for (std::size_t i = begin; i < end; ++i) {
-            h1 = (h1 ^ std::uint8_t(bytes[i])) * 1099511628211ull;
-            h2 = (h2 ^ std::uint8_t(bytes[i])) * 0x100000001b3ull + 0x9e3779b97f4a7c15ull;
-        }
-    };
-    hash(0, at);  // every byte but the UUID's, in order
-    hash(at + len, bytes.size());
-    char text[40];
-    std::snprintf(text, sizeof text, "%08x-%04x-%04x-%04x-%012llx", unsigned(h1 >> 32),
-                  unsigned((h1 >> 16) & 0xffff), unsigned(h1 & 0xffff), unsigned(h2 >> 48),
-                  static_cast<unsigned long long>(h2 & 0xffffffffffffull));
-    f.seekp(at);
-    f.write(text, len);
+    if (::fstat(fd, &st) != 0 || st.st_size < off_t(at + len)) {
+        ::close(fd);
+        return;
+    }
+    const std::size_t size = std::size_t(st.st_size);
+    void* mapped = ::mmap(nullptr, size, PROT_READ, MAP_SHARED | MAP_POPULATE, fd, 0);
+    if (mapped == MAP_FAILED) {
+        ::close(fd);
+        return;
+    }
+    const char* bytes = static_cast<const char*>(mapped);
+    const std::string_view uuid(bytes + at, len);
+    const bool isUuid = uuid[8] == '-' && uuid[13] == '-' && uuid[18] == '-' && uuid[23] == '-';
+    XXH3_state_t state;
+    XXH3_128bits_reset(&state);
+    XXH3_128bits_update(&state, bytes, at);
+    XXH3_128bits_update(&state, bytes + at + len, size - at - len);
+    const XXH128_hash_t h = XXH3_128bits_digest(&state);
+    ::munmap(mapped, size);
+    if (isUuid) {
+        char text[40];
+        std::snprintf(text, sizeof text, "%08x-%04x-%04x-%04x-%012llx", unsigned(h.high64 >> 32),
+                      unsigned((h.high64 >> 16) & 0xffff), unsigned(h.high64 & 0xffff), unsigned(h.low64 >> 48),
+                      static_cast<unsigned long long>(h.low64 & 0xffffffffffffull));
+        [[maybe_unused]] const ssize_t written = ::pwrite(fd, text, len, off_t(at));
+    }
+    ::close(fd);
 }
 
 openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double voxel, const char* name,
