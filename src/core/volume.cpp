@@ -31,9 +31,10 @@
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
+#include <cstring>
 #include <optional>
 #include <stdexcept>
 #include <string_view>
@@ -756,38 +757,42 @@ namespace {
 // through a mapping of the file OpenVDB has just written (a byte-wise FNV
 // over a copy took 27 ms of spot's 15 MB volume; this takes 2,
 // docs/performance.md).
-void makeUuidDeterministic(const std::string& path) {
+/// @throw IoError naming `shownPath` (the temporary file is `path`)
+void makeUuidDeterministic(const std::string& path, const std::string& shownPath) {
+    const auto fail = [&](const char* what) {
+        throw IoError(shownPath + ": cannot write volume: " + what + " (" + std::strerror(errno) + ")");
+    };
     const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
-    if (fd < 0) return;
+    if (fd < 0) fail("cannot reopen it to set its UUID");
+    struct Closer {
+        int fd;
+        ~Closer() { ::close(fd); }
+    } closer{fd};
     struct stat st {};
+    if (::fstat(fd, &st) != 0) fail("cannot stat it");
     constexpr std::size_t at = 21, len = 36;
-    if (::fstat(fd, &st) != 0 || st.st_size < off_t(at + len)) {
-        ::close(fd);
-        return;
-    }
     const std::size_t size = std::size_t(st.st_size);
+    if (size < at + len) return;  // not what OpenVDB writes; nothing to replace
     void* mapped = ::mmap(nullptr, size, PROT_READ, MAP_SHARED | MAP_POPULATE, fd, 0);
-    if (mapped == MAP_FAILED) {
-        ::close(fd);
-        return;
-    }
+    if (mapped == MAP_FAILED) fail("cannot map it to set its UUID");
     const char* bytes = static_cast<const char*>(mapped);
     const std::string_view uuid(bytes + at, len);
     const bool isUuid = uuid[8] == '-' && uuid[13] == '-' && uuid[18] == '-' && uuid[23] == '-';
-    XXH3_state_t state;
-    XXH3_128bits_reset(&state);
-    XXH3_128bits_update(&state, bytes, at);
-    XXH3_128bits_update(&state, bytes + at + len, size - at - len);
-    const XXH128_hash_t h = XXH3_128bits_digest(&state);
-    ::munmap(mapped, size);
+    XXH128_hash_t h{};
     if (isUuid) {
-        char text[40];
-        std::snprintf(text, sizeof text, "%08x-%04x-%04x-%04x-%012llx", unsigned(h.high64 >> 32),
-                      unsigned((h.high64 >> 16) & 0xffff), unsigned(h.high64 & 0xffff), unsigned(h.low64 >> 48),
-                      static_cast<unsigned long long>(h.low64 & 0xffffffffffffull));
-        [[maybe_unused]] const ssize_t written = ::pwrite(fd, text, len, off_t(at));
+        XXH3_state_t state;
+        XXH3_128bits_reset(&state);
+        XXH3_128bits_update(&state, bytes, at);  // every byte but the UUID's, in order
+        XXH3_128bits_update(&state, bytes + at + len, size - at - len);
+        h = XXH3_128bits_digest(&state);
     }
-    ::close(fd);
+    ::munmap(mapped, size);
+    if (!isUuid) return;
+    char text[40];
+    std::snprintf(text, sizeof text, "%08x-%04x-%04x-%04x-%012llx", unsigned(h.high64 >> 32),
+                  unsigned((h.high64 >> 16) & 0xffff), unsigned(h.high64 & 0xffff), unsigned(h.low64 >> 48),
+                  static_cast<unsigned long long>(h.low64 & 0xffffffffffffull));
+    if (::pwrite(fd, text, len, off_t(at)) != ssize_t(len)) fail("cannot set its UUID");
 }
 
 openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double voxel, const char* name,
@@ -948,7 +953,7 @@ void writeVolume(const std::string& path, const SdfVolume& volume, PointStorage 
     } catch (const openvdb::Exception& e) {
         throw IoError(path + ": cannot write volume: " + e.what());
     }
-    makeUuidDeterministic(out.tempPath());
+    makeUuidDeterministic(out.tempPath(), path);
     out.commit();
 }
 
