@@ -760,21 +760,22 @@ namespace {
 /// @throw IoError naming `shownPath` (the temporary file is `path`)
 void makeUuidDeterministic(const std::string& path, const std::string& shownPath) {
     const auto fail = [&](const char* what) {
-        throw IoError(shownPath + ": cannot write volume: " + what + " (" + std::strerror(errno) + ")");
+        const int error = errno;  // before the message's allocations
+        throw IoError(shownPath + ": cannot set the volume's UUID: " + what + " (" + std::strerror(error) + ")");
     };
     const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
-    if (fd < 0) fail("cannot reopen it to set its UUID");
+    if (fd < 0) fail("cannot reopen the file");
     struct Closer {
         int fd;
         ~Closer() { ::close(fd); }
     } closer{fd};
     struct stat st {};
-    if (::fstat(fd, &st) != 0) fail("cannot stat it");
+    if (::fstat(fd, &st) != 0) fail("cannot stat the file");
     constexpr std::size_t at = 21, len = 36;
     const std::size_t size = std::size_t(st.st_size);
     if (size < at + len) return;  // not what OpenVDB writes; nothing to replace
     void* mapped = ::mmap(nullptr, size, PROT_READ, MAP_SHARED | MAP_POPULATE, fd, 0);
-    if (mapped == MAP_FAILED) fail("cannot map it to set its UUID");
+    if (mapped == MAP_FAILED) fail("cannot map the file");
     const char* bytes = static_cast<const char*>(mapped);
     const std::string_view uuid(bytes + at, len);
     const bool isUuid = uuid[8] == '-' && uuid[13] == '-' && uuid[18] == '-' && uuid[23] == '-';
@@ -792,7 +793,7 @@ void makeUuidDeterministic(const std::string& path, const std::string& shownPath
     std::snprintf(text, sizeof text, "%08x-%04x-%04x-%04x-%012llx", unsigned(h.high64 >> 32),
                   unsigned((h.high64 >> 16) & 0xffff), unsigned(h.high64 & 0xffff), unsigned(h.low64 >> 48),
                   static_cast<unsigned long long>(h.low64 & 0xffffffffffffull));
-    if (::pwrite(fd, text, len, off_t(at)) != ssize_t(len)) fail("cannot set its UUID");
+    if (::pwrite(fd, text, len, off_t(at)) != ssize_t(len)) fail("cannot write it");
 }
 
 openvdb::points::PointDataGrid::Ptr pointGrid(const PointCloud& points, double voxel, const char* name,
