@@ -37,7 +37,6 @@
 #include <cstring>
 #include <optional>
 #include <stdexcept>
-#include <string_view>
 
 namespace cloudsdf {
 
@@ -773,23 +772,19 @@ void makeUuidDeterministic(const std::string& path, const std::string& shownPath
     if (::fstat(fd, &st) != 0) fail("cannot stat the file");
     constexpr std::size_t at = 21, len = 36;
     const std::size_t size = std::size_t(st.st_size);
-    if (size < at + len) return;  // not what OpenVDB writes; nothing to replace
+    if (size < at + len) return;  // not what OpenVDB writes: nothing to replace
+    char text[40];
+    if (::pread(fd, text, len, off_t(at)) != ssize_t(len)) fail("cannot read the file");
+    if (text[8] != '-' || text[13] != '-' || text[18] != '-' || text[23] != '-') return;  // no UUID there
     void* mapped = ::mmap(nullptr, size, PROT_READ, MAP_SHARED | MAP_POPULATE, fd, 0);
     if (mapped == MAP_FAILED) fail("cannot map the file");
     const char* bytes = static_cast<const char*>(mapped);
-    const std::string_view uuid(bytes + at, len);
-    const bool isUuid = uuid[8] == '-' && uuid[13] == '-' && uuid[18] == '-' && uuid[23] == '-';
-    XXH128_hash_t h{};
-    if (isUuid) {
-        XXH3_state_t state;
-        XXH3_128bits_reset(&state);
-        XXH3_128bits_update(&state, bytes, at);  // every byte but the UUID's, in order
-        XXH3_128bits_update(&state, bytes + at + len, size - at - len);
-        h = XXH3_128bits_digest(&state);
-    }
+    XXH3_state_t state;
+    XXH3_128bits_reset(&state);
+    XXH3_128bits_update(&state, bytes, at);  // every byte but the UUID's, in order
+    XXH3_128bits_update(&state, bytes + at + len, size - at - len);
+    const XXH128_hash_t h = XXH3_128bits_digest(&state);
     ::munmap(mapped, size);
-    if (!isUuid) return;
-    char text[40];
     std::snprintf(text, sizeof text, "%08x-%04x-%04x-%04x-%012llx", unsigned(h.high64 >> 32),
                   unsigned((h.high64 >> 16) & 0xffff), unsigned(h.high64 & 0xffff), unsigned(h.low64 >> 48),
                   static_cast<unsigned long long>(h.low64 & 0xffffffffffffull));
