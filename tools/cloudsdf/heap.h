@@ -5,13 +5,13 @@
 namespace cloudsdf::cli {
 
 /// Every stage allocates arrays the size of the cloud, the band or the
-/// mesh, frees them and allocates the next; on a VM each fresh 4 KiB page
-/// costs a fault, about a tenth of `area`'s time on Corn50. So: freed
-/// memory stays in the heap for the next array, all threads share one heap
-/// (so the worker threads reuse it too), and its first `reserveMiB` MiB are
-/// advised as transparent huge pages (512 times fewer faults; nothing
-/// happens where the kernel offers none). The reserve is virtual: pages
-/// count towards memory only once used. Measured in docs/performance.md.
-void prepareHeap(unsigned reserveMiB = 240);
+/// mesh, frees them and allocates the next; on a VM each fresh page costs a
+/// fault. So: freed memory stays in the heap for the next array, and all
+/// threads share one heap (so the worker threads reuse it too). Transparent
+/// huge pages are off for the process: on the 2-core Firecracker VMs we
+/// measure on, a huge page's first touch cost more than the 512 small
+/// faults it saves (spot 100k convert: 0.40 -> 0.15 s of system time, wall
+/// 0.85x; docs/performance.md, Session 26).
+void prepareHeap();
 
 }  // namespace cloudsdf::cli
