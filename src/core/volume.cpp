@@ -370,8 +370,13 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
                     if (hull->hidesBox(lo, hi)) continue;  // no voxel of the leaf is seen from here
                     // Near the surface a leaf is rarely hidden whole, but its
                     // deeper 4^3 quarters often are: each is asked once, when
-                    // it first holds an unseen voxel.
+                    // it first holds an unseen voxel. Most hidden voxels lie a
+                    // few voxels under the surface, where a quarter straddles
+                    // it; there a 2^3 octant whose first voxel asked is hidden
+                    // is asked once as a box (spot 100k: 11.4 -> 9.0 million
+                    // voxel queries, for 1.3 million octant boxes).
                     unsigned asked = 0, hidden = 0;
+                    std::uint64_t askedOctant = 0, hiddenOctant = 0;
                     for (auto on = p.unseen.beginOn(); on; ++on) {
                         const openvdb::Index n = on.pos();  // x * 64 + y * 8 + z
                         const unsigned q = ((n >> 6) & 4) | ((n >> 4) & 2) | ((n >> 2) & 1);
@@ -382,7 +387,18 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
                                 hidden |= 1u << q;
                         }
                         if (hidden >> q & 1) continue;
-                        if (hull->sees(centre.atOffset(n), facetHint[h])) p.unseen.setOff(n);
+                        const std::uint64_t octant = std::uint64_t(1)
+                                                     << ((((n >> 7) & 3) << 4) | (((n >> 4) & 3) << 2) | ((n >> 1) & 3));
+                        if (hiddenOctant & octant) continue;
+                        const bool firstOfOctant = !(askedOctant & octant);
+                        askedOctant |= octant;
+                        if (hull->sees(centre.atOffset(n), facetHint[h])) {
+                            p.unseen.setOff(n);
+                        } else if (firstOfOctant) {
+                            const int x0 = int(n >> 6) & 6, y0 = int(n >> 3) & 6, z0 = int(n) & 6;
+                            if (hull->hidesBox(centre.at(x0, y0, z0) - pad, centre.at(x0 + 1, y0 + 1, z0 + 1) + pad))
+                                hiddenOctant |= octant;
+                        }
                     }
                 }
             }
