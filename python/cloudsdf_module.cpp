@@ -211,7 +211,7 @@ Volume itself is normalized either way), margin (the cloud fills radius
 1/margin; DeepSDF's preprocessing: 1.03), adapt_to_noise (False:
 `--no-noise-adapt`, the plane fit not widened for a noisy cloud),
 sign_hull_cell (voxels; the sign hulls take one point per cube of that
-side; 0: every point, the exact eq. (2); -1: 2 with the solid sign, 0 with
+side; 0: every point, the exact eq. (2); -1: 4 with the solid sign, 0 with
 hpr), surface_hull_cell (voxels; the surface hulls take one point per cube
 of that side where the cloud is dense and exact, `--surface-hull-cell`; 0:
 every point, the exact P_s; -1: 2 with the solid sign, 0 with hpr; a

@@ -141,7 +141,7 @@ struct VolumeSettings {
     /// grid's detail and not every point. The hull of a subset lies inside
     /// the exact one: it sees every voxel the exact hull sees, and a few
     /// voxels just under the surface besides, which the solid sign then
-    /// corrects (docs/parameters.md, "The sign hulls' subset") {< 0: 2 with
+    /// corrects (docs/parameters.md, "The sign hulls' subset") {< 0: 4 with
     /// the solid sign, 0 with hpr}; 0: every point (the exact eq. (2)).
     double signHullCell = -1;
     /// The surface hulls' cubes (VisibilitySettings::surfaceCell), in voxels:
@@ -155,7 +155,7 @@ struct VolumeSettings {
 /// The sign hull cell `volume` asks for under `sign`: its own, or the
 /// default (a volume records this).
 inline double signHullCell(const VolumeSettings& volume, SignMode sign) {
-    return volume.signHullCell >= 0 ? volume.signHullCell : sign == SignMode::Solid ? 2.0 : 0.0;
+    return volume.signHullCell >= 0 ? volume.signHullCell : sign == SignMode::Solid ? 4.0 : 0.0;
 }
 
 /// The surface hull cell `volume` asks for under `sign` (a volume records it).

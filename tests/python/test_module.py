@@ -273,7 +273,7 @@ def test_sign_hull_cell_is_the_clis_option_and_is_recorded():
     pts = v / np.linalg.norm(v, axis=1, keepdims=True)
     subset = cloudsdf.convert(pts, resolution=64)
     exact = cloudsdf.convert(pts, resolution=64, sign_hull_cell=0)
-    assert subset.info()["sign_hull_cell"] == 2.0  # the default with the solid sign
+    assert subset.info()["sign_hull_cell"] == 4.0  # the default with the solid sign
     assert exact.info()["sign_hull_cell"] == 0.0
     assert cloudsdf.convert(pts, resolution=64, sign="hpr").info()["sign_hull_cell"] == 0.0
     # the same solid model: every voxel centre farther than two voxels from

@@ -43,7 +43,7 @@ void bindConvert(CLI::App& app, ConvertOptions& o) {
     app.add_option("--sign-hull-cell", s.volume.signHullCell,
                    "voxels: each view's sign hull takes one point per cube of this side, the grid's "
                    "detail instead of every point of a dense cloud (0: every point, the exact eq. 2; "
-                   "-1: 2 with --sign solid, 0 with hpr)")
+                   "-1: 4 with --sign solid, 0 with hpr)")
         ->capture_default_str()->check(CLI::Range(-1.0, 16.0));
     app.add_option("--surface-hull-cell", s.volume.surfaceHullCell,
                    "voxels: each view's surface hull takes one point per cube of this side, and a "
