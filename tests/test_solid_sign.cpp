@@ -133,8 +133,8 @@ TEST_P(RandomSphere, IsOneSolidComponentWithTheRightValuesUnderTheSurface) {
 INSTANTIATE_TEST_SUITE_P(SolidSign, RandomSphere,
                          // the 1% on every one (the noisy ones since the
                          // planes adapt to noise: docs/parameters.md, "Noise")
-                         // 60,000: dense enough that the sign hulls take one point in four
-                         // (VolumeSettings::signHullCell)
+                         // 60,000: dense enough that the sign hulls take one point in 14
+                         // (4-voxel cubes at 128^3: VolumeSettings::signHullCell)
                          ::testing::Values(SphereCase{5000, 0.0, 0.01}, SphereCase{5000, 0.003, 0.01},
                                            SphereCase{20000, 0.0, 0.01}, SphereCase{20000, 0.003, 0.01},
                                            SphereCase{60000, 0.0, 0.01}));

@@ -373,8 +373,9 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
                     // it first holds an unseen voxel. Most hidden voxels lie a
                     // few voxels under the surface, where a quarter straddles
                     // it; there a 2^3 octant whose first voxel asked is hidden
-                    // is asked once as a box (spot 100k: 11.4 -> 9.0 million
-                    // voxel queries, for 1.3 million octant boxes).
+                    // is asked once as a box (spot 100k, sign hulls of 2-voxel
+                    // cubes: 11.4 -> 9.0 million voxel queries, for 1.3
+                    // million octant boxes).
                     unsigned asked = 0, hidden = 0;
                     std::uint64_t askedOctant = 0, hiddenOctant = 0;
                     for (auto on = p.unseen.beginOn(); on; ++on) {

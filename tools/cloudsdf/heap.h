@@ -8,7 +8,7 @@ namespace cloudsdf::cli {
 /// mesh, frees them and allocates the next; on a VM each fresh page costs a
 /// fault. So: freed memory stays in the heap for the next array, and all
 /// threads share one heap (so the worker threads reuse it too). Transparent
-/// huge pages are off for the process: on the 2-core Firecracker VMs we
+/// huge pages are off for the process (and what it starts): on the 2-core Firecracker VMs we
 /// measure on, a huge page's first touch cost more than the 512 small
 /// faults it saves (spot 100k convert: 0.40 -> 0.15 s of system time, wall
 /// 0.85x; docs/performance.md, Session 26).
