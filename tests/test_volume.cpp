@@ -13,6 +13,7 @@
 #include <cmath>
 #include <random>
 #include <regex>
+#include <set>
 #include <tuple>
 
 using namespace cloudsdf;
@@ -281,4 +282,45 @@ TEST(Volume, DegenerateCloudsFailClearlyOrAreHandled) {
     const SdfVolume sheet = convertCloud(square, settingsAt(64));
     EXPECT_LT(valueAt(sheet, Vec3(0, 0, 0)), 0);
     EXPECT_GT(valueAt(sheet, Vec3(0, 0, 0.1)), 0);
+}
+
+// bandLeafOrigins against brute force on a random cloud: it must list every
+// leaf with a voxel centre within reach of a point (a dilation one leaf
+// short, or points rounded into the wrong leaf, fail), and no leaf much
+// farther than reach (whole leaves around each point's leaf, not more).
+TEST(Volume, BandLeavesAreTheLeavesWithinReachOfAPoint) {
+    const double voxel = 2.0 / 64;
+    auto transform = openvdb::math::Transform::createLinearTransform(voxel);
+    transform->postTranslate(openvdb::Vec3d(0.5 * voxel));  // as buildVolume's
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(-0.6, 0.6);
+    PointCloud points;
+    for (int i = 0; i < 40; ++i) points.emplace_back(u(rng), u(rng), u(rng));
+    for (const double reach : {0.5 * voxel, 7.9 * voxel, 12.3 * voxel, 24.6 * voxel}) {
+        const std::vector<openvdb::Coord> listed = bandLeafOrigins(points, *transform, reach);
+        ASSERT_TRUE(std::is_sorted(listed.begin(), listed.end()));
+        std::set<openvdb::Coord> want;  // leaves with a centre within reach of a point
+        const int r = int(std::ceil(reach / voxel)) + 1;
+        for (const Vec3& p : points) {
+            const openvdb::Vec3d q = transform->worldToIndex(openvdb::Vec3d(p.x(), p.y(), p.z()));
+            const openvdb::Coord c(int(std::floor(q.x())), int(std::floor(q.y())), int(std::floor(q.z())));
+            for (int i = -r; i <= r; ++i)
+                for (int j = -r; j <= r; ++j)
+                    for (int k = -r; k <= r; ++k) {
+                        const openvdb::Coord v = c.offsetBy(i, j, k);
+                        const openvdb::Vec3d w = transform->indexToWorld(v);
+                        if ((Vec3(w.x(), w.y(), w.z()) - p).norm() <= reach)
+                            want.insert(openvdb::Coord(v.x() & ~7, v.y() & ~7, v.z() & ~7));
+                    }
+        }
+        for (const openvdb::Coord& o : want)
+            EXPECT_TRUE(std::binary_search(listed.begin(), listed.end(), o)) << "missing leaf " << o << " at reach " << reach;
+        // and none beyond reach, rounded out to whole leaves in every direction
+        for (const openvdb::Coord& o : listed) {
+            const openvdb::Vec3d w = transform->indexToWorld(o.asVec3d() + openvdb::Vec3d(3.5));
+            double nearest = 1e9;
+            for (const Vec3& p : points) nearest = std::min(nearest, (Vec3(w.x(), w.y(), w.z()) - p).norm());
+            EXPECT_LE(nearest, std::sqrt(3.0) * (reach + 13.5 * voxel)) << "leaf " << o << " at reach " << reach;
+        }
+    }
 }
