@@ -286,8 +286,8 @@ TEST(Volume, DegenerateCloudsFailClearlyOrAreHandled) {
 
 // bandLeafOrigins against brute force on a random cloud: it must list every
 // leaf with a voxel centre within reach of a point (a dilation one leaf
-// short, or points rounded into the wrong leaf, fail), and no leaf much
-// farther than reach (whole leaves around each point's leaf, not more).
+// short fails), and no leaf much farther than reach (whole leaves around
+// each point's leaf, not more: a dilation one leaf too wide fails).
 TEST(Volume, BandLeavesAreTheLeavesWithinReachOfAPoint) {
     const double voxel = 2.0 / 64;
     auto transform = openvdb::math::Transform::createLinearTransform(voxel);
