@@ -376,6 +376,11 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
                     // is asked once as a box (spot 100k, sign hulls of 2-voxel
                     // cubes: 11.4 -> 9.0 million voxel queries, for 1.3
                     // million octant boxes).
+                    // the cube of `side` voxels from (i, j, k): no voxel of it seen from here
+                    auto hidesCube = [&](int i, int j, int k, int side) {
+                        return hull->hidesBox(centre.at(i, j, k) - pad,
+                                              centre.at(i + side - 1, j + side - 1, k + side - 1) + pad);
+                    };
                     unsigned asked = 0, hidden = 0;
                     std::uint64_t askedOctant = 0, hiddenOctant = 0;
                     for (auto on = p.unseen.beginOn(); on; ++on) {
@@ -383,9 +388,7 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
                         const unsigned q = ((n >> 6) & 4) | ((n >> 4) & 2) | ((n >> 2) & 1);
                         if (!(asked >> q & 1)) {
                             asked |= 1u << q;
-                            const int i = q & 4 ? 4 : 0, j = q & 2 ? 4 : 0, k = q & 1 ? 4 : 0;
-                            if (hull->hidesBox(centre.at(i, j, k) - pad, centre.at(i + 3, j + 3, k + 3) + pad))
-                                hidden |= 1u << q;
+                            if (hidesCube(q & 4 ? 4 : 0, q & 2 ? 4 : 0, q & 1 ? 4 : 0, 4)) hidden |= 1u << q;
                         }
                         if (hidden >> q & 1) continue;
                         const std::uint64_t octant = std::uint64_t(1)
@@ -396,9 +399,7 @@ void signBySweep(openvdb::tree::LeafManager<FloatTree>& leaves, std::vector<Pend
                         if (hull->sees(centre.atOffset(n), facetHint[h])) {
                             p.unseen.setOff(n);
                         } else if (firstOfOctant) {
-                            const int x0 = int(n >> 6) & 6, y0 = int(n >> 3) & 6, z0 = int(n) & 6;
-                            if (hull->hidesBox(centre.at(x0, y0, z0) - pad, centre.at(x0 + 1, y0 + 1, z0 + 1) + pad))
-                                hiddenOctant |= octant;
+                            if (hidesCube(int(n >> 6) & 6, int(n >> 3) & 6, int(n) & 6, 2)) hiddenOctant |= octant;
                         }
                     }
                 }
