@@ -69,6 +69,19 @@ $1 -b --factory-startup --python-exit-code 1 --python $4 -- $d/c.vdb 5"
                  ${CMAKE_CURRENT_SOURCE_DIR}/python/blender_import.py)
 set_tests_properties(blender.import PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
+# cloudsdf-bench --peer times whole convert processes beside Open3D's HPR
+# loop (tools/bench/peer.h): one pair on a sparse synthetic sphere, the row
+# read back, its times and ratio positive (skipped without Debian's
+# python3-open3d, which install-deps.sh installs).
+add_test(NAME bench.peer
+         COMMAND bash -c "$1 -c 'import open3d' 2>/dev/null || { echo 'open3d missing: skipped'; exit 77; }; \
+d=$4; rm -rf $d && mkdir -p $d && $2 synth sphere -q --density 300 -o $d/sphere.ply && \
+$3 --peer $5 --peer-python $1 --pairs 1 --cloud $d/sphere.ply > $d/table.txt && cat $d/table.txt && \
+awk '$1 ~ /sphere$/ && $2 > 0 && $5 > 0 && $6 > 0 { ok = 1 } END { exit !ok }' $d/table.txt"
+                 _ "${SYSTEM_PYTHON}" $<TARGET_FILE:cloudsdf_cli> $<TARGET_FILE:cloudsdf_bench>
+                 ${CMAKE_CURRENT_BINARY_DIR}/bench-peer-run ${CMAKE_SOURCE_DIR}/tools/bench/open3d_hpr.py)
+set_tests_properties(bench.peer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
 # The installed package: cmake --install into a temporary prefix, then a
 # consumer project (tests/consumer) configured, built and run against it.
 add_test(NAME package.consumer

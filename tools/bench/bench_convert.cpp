@@ -17,6 +17,9 @@
 //
 //     build/cloudsdf-bench --mesh ../shared/data/meshes/fandisk.obj --mesh ../shared/data/meshes/spot.obj
 //     build/cloudsdf-bench --scaling --scaling-points 10000,100000,1000000 --resolutions 128,256,512
+//
+// --peer instead times the whole `cloudsdf convert` process beside a peer's
+// HPR loop, pair by pair, on --cloud and each --mesh sample (peer.h).
 #include <cloudsdf/cloud_sdf.h>
 #include <cloudsdf/io.h>
 #include <cloudsdf/measure.h>
@@ -25,6 +28,7 @@
 #include <cloudsdf/volume.h>
 
 #include "../cloudsdf/heap.h"
+#include "peer.h"
 
 #include <CLI/CLI.hpp>
 #include <openvdb/util/NullInterrupter.h>
@@ -32,6 +36,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <string>
@@ -335,7 +340,7 @@ std::string stem(const std::string& path) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int benchMain(int argc, char** argv) {
     CLI::App app{"cloudsdf-bench: per-phase timing of convert"};
     std::string cloudPath = "../shared/data/corn50/10.ply";
     std::vector<int> resolutions{128, 256, 512};
@@ -373,6 +378,14 @@ int main(int argc, char** argv) {
     app.add_flag("--area-phases", areaPhasesOnly, "only convert once at 256^3 and time area phase by phase");
     app.add_flag("--skip-downstream", skipDownstream, "time convert only (no sample / mesh / area table)");
     app.add_flag("--phases", gPrintPhases, "also print every named phase of each convert run on stderr (seconds)");
+    bench::PeerSettings peer;
+    app.add_option("--peer", peer.script,
+                   "instead of the phase tables: whole `cloudsdf convert` processes beside this peer's HPR loop, "
+                   "pair by pair (tools/bench/open3d_hpr.py)");
+    app.add_option("--peer-python", peer.python, "the peer's interpreter")->capture_default_str();
+    app.add_option("--pairs", peer.pairs, "with --peer: pairs per cloud; the medians are printed")
+        ->capture_default_str()->check(CLI::Range(1, 1000));
+    app.add_option("--cloudsdf", peer.cloudsdf, "with --peer: the cloudsdf binary to time (default: the one beside this)");
     CLI11_PARSE(app, argc, argv);
     cloudsdf::cli::prepareHeap();  // as the cloudsdf command does; each timed child inherits it
     settings.sdf.sign = parseSignMode(sign);
@@ -381,6 +394,21 @@ int main(int argc, char** argv) {
     if (areaPhasesOnly) return benchDownstream(cloudPath, repeat, settings, true);
 
     const std::string sampled = "/tmp/cloudsdf-bench-sample-" + std::to_string(getpid()) + ".ply";
+    if (!peer.script.empty()) {
+        if (peer.cloudsdf.empty()) peer.cloudsdf = bench::cloudsdfBesideThis();
+        // the folder too: Corn50's clouds are 10.ply, 11.ply ...
+        const std::filesystem::path given(cloudPath);
+        std::vector<bench::PeerCloud> clouds{{(given.parent_path().filename() / given.stem()).string(), cloudPath}};
+        for (std::size_t m = 0; m < meshes.size(); ++m) {
+            const std::string path = "/tmp/cloudsdf-bench-peer-" + std::to_string(getpid()) + "-" +
+                                     std::to_string(m) + ".ply";
+            sampleMeshTo(meshes[m], meshPoints, seed, path);
+            clouds.push_back({stem(meshes[m]) + " " + std::to_string(meshPoints / 1000) + "k", path});
+        }
+        const int status = bench::benchPeer(clouds, peer);
+        for (std::size_t m = 1; m < clouds.size(); ++m) std::remove(clouds[m].path.c_str());
+        return status;
+    }
     if (scaling) {
         std::printf("scaling: %s sampled uniformly (seed %llu, noise-free), %d views, sign %s, sign hull cell %g "
                     "voxels, surface hull cell %g voxels (or half) where taken, %u hardware threads, median of %d runs\n",
@@ -413,4 +441,13 @@ int main(int argc, char** argv) {
     }
     std::fflush(stdout);
     return skipDownstream ? 0 : benchDownstream(cloudPath, repeat, settings, false);
+}
+
+int main(int argc, char** argv) {
+    try {
+        return benchMain(argc, argv);
+    } catch (const std::exception& e) {  // a mesh or cloud it cannot read
+        std::fprintf(stderr, "cloudsdf-bench: %s\n", e.what());
+        return 1;
+    }
 }
