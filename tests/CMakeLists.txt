@@ -70,14 +70,19 @@ $1 -b --factory-startup --python-exit-code 1 --python $4 -- $d/c.vdb 5"
 set_tests_properties(blender.import PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # cloudsdf-bench --peer times whole convert processes beside Open3D's HPR
-# loop (tools/bench/peer.h): one pair on a sparse synthetic sphere, the row
-# read back, its times and ratio positive (skipped without Debian's
-# python3-open3d, which install-deps.sh installs).
+# loop (tools/bench/peer.h) on a sparse synthetic sphere: the table's row
+# read back, its times and ratio positive, then --json read by Python, two
+# pairs and their median (skipped without Debian's python3-open3d, which
+# install-deps.sh installs).
 add_test(NAME bench.peer
          COMMAND bash -c "$1 -c 'import open3d' 2>/dev/null || { echo 'open3d missing: skipped'; exit 77; }; \
 d=$4; rm -rf $d && mkdir -p $d && $2 synth sphere -q --density 300 -o $d/sphere.ply && \
 $3 --peer $5 --peer-python $1 --pairs 1 --cloud $d/sphere.ply > $d/table.txt && cat $d/table.txt && \
-awk '$1 ~ /sphere$/ && $2 > 0 && $5 > 0 && $6 > 0 { ok = 1 } END { exit !ok }' $d/table.txt"
+awk '$1 ~ /sphere$/ && $2 > 0 && $5 > 0 && $6 > 0 { ok = 1 } END { exit !ok }' $d/table.txt && \
+$3 --peer $5 --peer-python $1 --pairs 2 --cloud $d/sphere.ply --json > $d/report.json && \
+$1 -c 'import json, sys; r = json.load(open(sys.argv[1]))[\"clouds\"][0]; \
+assert len(r[\"ratio\"]) == 2 and all(x > 0 for x in r[\"ratio\"]), r; \
+assert abs(r[\"ratio_median\"] - sum(r[\"ratio\"]) / 2) < 1e-12, r; print(\"json ok\", r[\"ratio_median\"])' $d/report.json"
                  _ "${SYSTEM_PYTHON}" $<TARGET_FILE:cloudsdf_cli> $<TARGET_FILE:cloudsdf_bench>
                  ${CMAKE_CURRENT_BINARY_DIR}/bench-peer-run ${CMAKE_SOURCE_DIR}/tools/bench/open3d_hpr.py)
 set_tests_properties(bench.peer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -386,6 +386,7 @@ static int benchMain(int argc, char** argv) {
     app.add_option("--pairs", peer.pairs, "with --peer: pairs per cloud; the medians are printed")
         ->capture_default_str()->check(CLI::Range(1, 1000));
     app.add_option("--cloudsdf", peer.cloudsdf, "with --peer: the cloudsdf binary to time (default: the one beside this)");
+    app.add_flag("--json", peer.json, "with --peer: one JSON object, every pair's figures too, instead of the table");
     CLI11_PARSE(app, argc, argv);
     cloudsdf::cli::prepareHeap();  // as the cloudsdf command does; each timed child inherits it
     settings.sdf.sign = parseSignMode(sign);

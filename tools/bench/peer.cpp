@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <thread>
+#include <nlohmann/json.hpp>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -73,7 +75,8 @@ double loopSeconds(const std::string& out) {
 
 double median(std::vector<double> v) {
     std::sort(v.begin(), v.end());
-    return v[v.size() / 2];
+    const std::size_t m = v.size() / 2;
+    return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
 }
 
 }  // namespace
@@ -88,10 +91,17 @@ std::string cloudsdfBesideThis() {
 }
 
 int benchPeer(const std::vector<PeerCloud>& clouds, const PeerSettings& settings) {
-    std::printf("%s against %s %s, convert's defaults, %d pairs in turn, medians\n", settings.cloudsdf.c_str(),
-                settings.python.c_str(), settings.script.c_str(), settings.pairs);
-    std::printf("%-20s %9s %9s %14s %12s %15s\n", "cloud", "convert s", "peak MiB", "peer process s", "peer loop s",
-                "convert / loop");
+    if (!settings.json) {
+        std::printf("%s against %s %s, convert's defaults, %d pairs in turn, medians\n", settings.cloudsdf.c_str(),
+                    settings.python.c_str(), settings.script.c_str(), settings.pairs);
+        std::printf("%-20s %9s %9s %14s %12s %15s\n", "cloud", "convert s", "peak MiB", "peer process s",
+                    "peer loop s", "convert / loop");
+    }
+    nlohmann::json report = {{"cloudsdf", settings.cloudsdf},
+                             {"peer", settings.python + " " + settings.script},
+                             {"pairs", settings.pairs},
+                             {"hardware_threads", std::thread::hardware_concurrency()},
+                             {"clouds", nlohmann::json::array()}};
     const std::string out = "/tmp/cloudsdf-bench-peer-" + std::to_string(getpid()) + ".vdb";
     for (const PeerCloud& cloud : clouds) {
         std::vector<double> convert, peerProcess, peerLoop, ratio;
@@ -106,7 +116,7 @@ int benchPeer(const std::vector<PeerCloud>& clouds, const PeerSettings& settings
             }
             const ProcessRun peer = runProcess({settings.python, settings.script, cloud.path});
             const double loop = loopSeconds(peer.out);
-            if (!peer.ok || loop < 0) {
+            if (!peer.ok || !(loop > 0)) {
                 std::fprintf(stderr, "cloudsdf-bench: %s %s %s failed or printed no hpr_seconds\n",
                              settings.python.c_str(), settings.script.c_str(), cloud.path.c_str());
                 return 1;
@@ -115,12 +125,26 @@ int benchPeer(const std::vector<PeerCloud>& clouds, const PeerSettings& settings
             peakMiB = std::max(peakMiB, ours.peakMiB);
             peerProcess.push_back(peer.wall);
             peerLoop.push_back(loop);
-            if (loop > 0) ratio.push_back(ours.wall / loop);
+            ratio.push_back(ours.wall / loop);
         }
-        std::printf("%-20s %9.3f %9.0f %14.3f %12.3f %15.3f\n", cloud.label.c_str(), median(convert), peakMiB,
-                    median(peerProcess), median(peerLoop), ratio.empty() ? 0.0 : median(ratio));
-        std::fflush(stdout);
+        if (settings.json) {
+            report["clouds"].push_back({{"cloud", cloud.label},
+                                        {"path", cloud.path},
+                                        {"convert_seconds", convert},
+                                        {"convert_peak_mib", peakMiB},
+                                        {"peer_process_seconds", peerProcess},
+                                        {"peer_loop_seconds", peerLoop},
+                                        {"ratio", ratio},
+                                        {"convert_median", median(convert)},
+                                        {"peer_loop_median", median(peerLoop)},
+                                        {"ratio_median", median(ratio)}});
+        } else {
+            std::printf("%-20s %9.3f %9.0f %14.3f %12.3f %15.3f\n", cloud.label.c_str(), median(convert), peakMiB,
+                        median(peerProcess), median(peerLoop), median(ratio));
+            std::fflush(stdout);
+        }
     }
+    if (settings.json) std::printf("%s\n", report.dump(1).c_str());
     return 0;
 }
 

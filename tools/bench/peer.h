@@ -20,6 +20,7 @@ struct PeerSettings {
     std::string python = "/usr/bin/python3";  ///< Debian's, where python3-open3d installs
     std::string cloudsdf;                  ///< the cloudsdf binary to time
     int pairs = 5;
+    bool json = false;  ///< one JSON object instead of the table: every pair's figures too
 };
 
 /// One cloud to compare: its label in the table and its file.
@@ -27,7 +28,7 @@ struct PeerCloud {
     std::string label, path;
 };
 
-/// Prints the table on stdout. Returns 0, or 1 (with one line on stderr
+/// Prints the table (or the JSON) on stdout. Returns 0, or 1 (with one line on stderr
 /// naming the command and what failed) when a run fails.
 int benchPeer(const std::vector<PeerCloud>& clouds, const PeerSettings& settings);
 
