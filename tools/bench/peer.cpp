@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <thread>
+
 #include <nlohmann/json.hpp>
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -41,7 +42,7 @@ ProcessRun runProcess(const std::vector<std::string>& args) {
         std::vector<char*> argv;
         for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
         argv.push_back(nullptr);
-        execv(argv[0], argv.data());
+        execvp(argv[0], argv.data());  // a bare name is looked up on PATH
         std::fprintf(stderr, "cloudsdf-bench: cannot run %s: %s\n", args[0].c_str(), std::strerror(errno));
         _exit(127);
     }
