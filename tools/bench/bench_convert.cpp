@@ -338,6 +338,29 @@ std::string stem(const std::string& path) {
     return dot == std::string::npos ? name : name.substr(0, dot);
 }
 
+/// --peer (peer.h): --cloud, then each --mesh sampled to a temporary file
+/// (removed whatever happens).
+int peerTable(const std::string& cloudPath, const std::vector<std::string>& meshes, std::size_t meshPoints,
+              std::uint64_t seed, bench::PeerSettings peer) {
+    struct Samples {
+        std::vector<std::string> paths;
+        ~Samples() {
+            for (const std::string& p : paths) std::remove(p.c_str());
+        }
+    } samples;
+    if (peer.cloudsdf.empty()) peer.cloudsdf = bench::cloudsdfBesideThis();
+    // the folder too: Corn50's clouds are 10.ply, 11.ply ...
+    const std::filesystem::path given(cloudPath);
+    std::vector<bench::PeerCloud> clouds{{(given.parent_path().filename() / given.stem()).string(), cloudPath}};
+    for (std::size_t m = 0; m < meshes.size(); ++m) {
+        samples.paths.push_back("/tmp/cloudsdf-bench-peer-" + std::to_string(getpid()) + "-" + std::to_string(m) +
+                                ".ply");
+        sampleMeshTo(meshes[m], meshPoints, seed, samples.paths.back());
+        clouds.push_back({stem(meshes[m]) + " " + std::to_string(meshPoints / 1000) + "k", samples.paths.back()});
+    }
+    return bench::benchPeer(clouds, peer);
+}
+
 }  // namespace
 
 static int benchMain(int argc, char** argv) {
@@ -388,6 +411,9 @@ static int benchMain(int argc, char** argv) {
     app.add_option("--cloudsdf", peer.cloudsdf, "with --peer: the cloudsdf binary to time (default: the one beside this)");
     app.add_flag("--json", peer.json, "with --peer: one JSON object, every pair's figures too, instead of the table");
     CLI11_PARSE(app, argc, argv);
+    // before prepareHeap(): its huge-pages setting passes to the processes
+    // started, and the peer must run as its users run it
+    if (!peer.script.empty()) return peerTable(cloudPath, meshes, meshPoints, seed, peer);
     cloudsdf::cli::prepareHeap();  // as the cloudsdf command does; each timed child inherits it
     settings.sdf.sign = parseSignMode(sign);
     const double hullCell = signHullCell(settings.volume, settings.sdf.sign);
@@ -395,21 +421,6 @@ static int benchMain(int argc, char** argv) {
     if (areaPhasesOnly) return benchDownstream(cloudPath, repeat, settings, true);
 
     const std::string sampled = "/tmp/cloudsdf-bench-sample-" + std::to_string(getpid()) + ".ply";
-    if (!peer.script.empty()) {
-        if (peer.cloudsdf.empty()) peer.cloudsdf = bench::cloudsdfBesideThis();
-        // the folder too: Corn50's clouds are 10.ply, 11.ply ...
-        const std::filesystem::path given(cloudPath);
-        std::vector<bench::PeerCloud> clouds{{(given.parent_path().filename() / given.stem()).string(), cloudPath}};
-        for (std::size_t m = 0; m < meshes.size(); ++m) {
-            const std::string path = "/tmp/cloudsdf-bench-peer-" + std::to_string(getpid()) + "-" +
-                                     std::to_string(m) + ".ply";
-            sampleMeshTo(meshes[m], meshPoints, seed, path);
-            clouds.push_back({stem(meshes[m]) + " " + std::to_string(meshPoints / 1000) + "k", path});
-        }
-        const int status = bench::benchPeer(clouds, peer);
-        for (std::size_t m = 1; m < clouds.size(); ++m) std::remove(clouds[m].path.c_str());
-        return status;
-    }
     if (scaling) {
         std::printf("scaling: %s sampled uniformly (seed %llu, noise-free), %d views, sign %s, sign hull cell %g "
                     "voxels, surface hull cell %g voxels (or half) where taken, %u hardware threads, median of %d runs\n",
